@@ -1,0 +1,186 @@
+"""The ``foldopt`` command line: ``solve``, ``info``, ``plot``, ``export``.
+
+Exit codes (contract): 0 done; 1 the solve ran but did not converge or
+ended infeasible (the result is still written); 2 bad input (spec,
+override, path, infeasible sheet or start): nothing written, one message on
+stderr, no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from foldopt import __version__
+
+app = typer.Typer(
+    name="foldopt",
+    help="Predict the natural (lowest-energy) shape of a curved-crease fold.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False)
+
+
+def _fail(message: str, code: int = 2) -> typer.Exit:
+    err.print(f"[bold red]error:[/] {message}", soft_wrap=True)
+    return typer.Exit(code)
+
+
+def _check_writable(path: Path) -> None:
+    """Create the folder of ``path`` and prove it writable, before any work."""
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".foldopt-probe-"):
+            pass
+    except OSError as exc:
+        raise _fail(f"output {path}: cannot write to folder {folder} ({exc.strerror or exc}); "
+                    f"choose another with -o") from None
+    if path.is_dir():
+        raise _fail(f"output {path} is a folder; give a file name ending in .h5")
+
+
+def _energy_table(result) -> Table:
+    table = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
+    table.add_column("energy")
+    table.add_column("solution", justify="right")
+    table.add_column("planar-uniform", justify="right")
+    sol, base = result.energy.as_dict(), result.baseline.energy.as_dict()
+    for key in ("bending_left", "bending_right", "crease", "total"):
+        table.add_row(key.replace("_", " "), f"{sol[key]:.6g}", f"{base[key]:.6g}")
+    return table
+
+
+def print_summary(result, output: str, console: Console = out) -> None:
+    """The rich summary of a result (``solve`` and ``info`` print the same)."""
+    opt = result.optimizer
+    status = "[green]converged[/]" if opt.success else "[bold red]NOT converged[/]"
+    console.print(f"[bold]{result.name}[/]  mode [cyan]{result.mode}[/]  "
+                  f"K = {result.K:g}  gamma0 = {result.gamma0:.6g}  s in "
+                  f"[{result.s0:.6g}, {result.s1:.6g}]")
+    console.print(_energy_table(result))
+    console.print(f"reduction vs planar-uniform: [bold]{100 * result.reduction:.2f} %[/]")
+    console.print(f"optimizer: {status} ({opt.message}); {opt.iterations} iterations, "
+                  f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
+    console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "
+                  f"(required >= {opt.margin_required:g})")
+    console.print(f"output: {output}")
+
+
+@app.command()
+def solve(
+    spec_path: Path = typer.Argument(..., metavar="SPEC", help="YAML crease spec."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="Result file (default runs/<name>.h5)."),
+    overrides: list[str] = typer.Option(
+        [], "--set", metavar="KEY=VALUE",
+        help="Override a spec key by dotted path, value as YAML (repeatable)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the JSON summary only."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
+) -> None:
+    """Solve a crease spec and write its HDF5 result."""
+    from foldopt.crease import SheetError
+    from foldopt.optimize import InfeasibleStartError
+    from foldopt.pipeline import run
+    from foldopt.spec import SpecError, load_spec
+    from foldopt.store import write_result
+
+    try:
+        spec = load_spec(spec_path, overrides)
+    except SpecError as exc:
+        raise _fail(f"{spec_path}: {exc}") from None
+    path = output if output is not None else Path("runs") / f"{spec.name}.h5"
+    _check_writable(path)
+
+    show = not quiet and not as_json and err.is_terminal
+    status = err.status(f"solving {spec.name} ({spec.fold.mode})") if show else None
+    iterations = [0]
+
+    def progress(iteration: int, energy: float) -> None:
+        iterations[0] = iteration
+        if status is not None:
+            status.update(f"solving {spec.name} ({spec.fold.mode}): iteration {iteration}, "
+                          f"energy {energy:.8g}")
+
+    try:
+        if status is not None:
+            status.start()
+        result = run(spec, callback=progress)
+    except (SheetError, InfeasibleStartError) as exc:
+        raise _fail(f"{spec_path}: {exc}") from None
+    finally:
+        if status is not None:
+            status.stop()
+    try:
+        write_result(result, path)
+    except OSError as exc:
+        raise _fail(f"output {path}: could not write the result ({exc.strerror or exc}); "
+                    f"nothing was written") from None
+    if as_json:
+        typer.echo(json.dumps(result.summary(str(path))))
+    else:
+        print_summary(result, str(path))
+    if not result.converged:
+        if not as_json:
+            err.print("[bold red]the solve did not converge; the result is written and "
+                      "says so in /optimizer[/]")
+        raise typer.Exit(1)
+
+
+@app.command()
+def info(
+    result_path: Path = typer.Argument(..., metavar="RESULT", help="foldopt result (.h5)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the JSON summary only."),
+) -> None:
+    """Print the summary of a result file."""
+    from foldopt.store import ResultFileError, read_result
+
+    try:
+        result = read_result(result_path)
+    except ResultFileError as exc:
+        raise _fail(str(exc)) from None
+    if as_json:
+        typer.echo(json.dumps(result.summary(str(result_path))))
+    else:
+        print_summary(result, str(result_path))
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"foldopt {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Show the version and exit."),
+) -> None:
+    """Predict the natural (lowest-energy) shape of a curved-crease fold."""
+
+
+def _register_figures() -> None:
+    try:
+        from foldopt import cli_figures
+    except ImportError:  # pragma: no cover - figures are optional at import time
+        return
+    cli_figures.register(app)
+
+
+_register_figures()
+
+
+def main() -> None:
+    """Console entry point."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    app()

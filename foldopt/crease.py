@@ -1,0 +1,224 @@
+"""The flat crease and the flat sheet around it.
+
+The crease is given by its geodesic curvature ``kappa_g(s)`` on ``[s0, s1]``
+(arc length, unit speed). Its tangent angle, position and normal follow by
+integration [Badger 2019 Sec. 2.1]::
+
+    theta(s) = theta0 + int kappa_g ds,   f(s) = f0 + int (cos theta, sin theta) ds
+    T = (cos theta, sin theta),           N = (-sin theta, cos theta)
+
+Both integrals are done on adaptive Chebyshev interpolants (spectrally
+accurate for smooth ``kappa_g``), so any ``s`` is evaluated in O(degree).
+The sheet adds a width on each side; its free edge is
+``chi(s) = f(s) + sigma w(s) N(s)`` [eq. 15], ``sigma = +1`` left, ``-1`` right.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+Function = Callable[[np.ndarray], np.ndarray]
+
+SIGMA = {"left": 1, "right": -1}
+
+_MAX_DEGREE = 8192
+
+
+class SheetError(ValueError):
+    """A sheet that cannot exist (self-intersecting edge, bad width, ...)."""
+
+
+def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str) -> C.Chebyshev:
+    """Adaptive Chebyshev interpolant of ``func`` on ``[s0, s1]``.
+
+    The degree doubles until the trailing coefficients fall below 1e-15 of
+    the largest (the usual chopping rule); non-smooth input stops at 8192.
+    """
+    degree = 16
+    while True:
+        series = C.Chebyshev.interpolate(func, degree, domain=[s0, s1])
+        coef = np.abs(series.coef)
+        if not np.all(np.isfinite(coef)):
+            raise SheetError(f"{what} is not finite on [{s0:g}, {s1:g}]")
+        scale = max(coef.max(), 1e-300)
+        tail = coef[-max(4, degree // 8) :]
+        if tail.max() <= 1e-15 * scale or degree >= _MAX_DEGREE:
+            return series.trim(tol=1e-17 * scale) if coef.size > 1 else series
+        degree *= 2
+
+
+@dataclass(frozen=True)
+class FlatCrease:
+    """Flat crease from ``kappa_g`` [Badger 2019 Sec. 2.1].
+
+    Build with :meth:`from_curvature`. ``theta``, ``position``, ``tangent``
+    and ``normal`` accept arrays of ``s``.
+    """
+
+    s0: float
+    s1: float
+    kappa_g: Function
+    kappa_g_prime: Function
+    theta_series: C.Chebyshev
+    x_series: C.Chebyshev
+    y_series: C.Chebyshev
+    stacked: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # theta, x, y as one coefficient matrix: one Clenshaw sweep for all three
+        series = (self.theta_series, self.x_series, self.y_series)
+        n = max(len(p.coef) for p in series)
+        stacked = np.zeros((n, 3))
+        for j, p in enumerate(series):
+            stacked[: len(p.coef), j] = p.coef
+        object.__setattr__(self, "stacked", stacked)
+
+    @classmethod
+    def from_curvature(
+        cls,
+        kappa_g: Function,
+        kappa_g_prime: Function,
+        s0: float,
+        s1: float,
+        *,
+        theta0: float = 0.0,
+        origin: tuple[float, float] = (0.0, 0.0),
+    ) -> FlatCrease:
+        """Integrate ``kappa_g`` into the flat crease.
+
+        Parameters
+        ----------
+        kappa_g, kappa_g_prime : callables
+            ``kappa_g(s)`` and its derivative, vectorized over arrays.
+        s0, s1 : float
+            Arc-length range, ``s1 > s0``.
+        theta0, origin : keyword-only
+            Tangent angle and position at ``s0``.
+        """
+        if not s1 > s0:
+            raise SheetError(f"crease.s: need s1 > s0, got [{s0:g}, {s1:g}]")
+        kappa = _chebyshev_fit(kappa_g, s0, s1, what="crease.kappa_g")
+        theta = kappa.integ(lbnd=s0, k=theta0)
+        x = _chebyshev_fit(lambda s: np.cos(theta(s)), s0, s1, what="cos theta")
+        y = _chebyshev_fit(lambda s: np.sin(theta(s)), s0, s1, what="sin theta")
+        x = x.integ(lbnd=s0, k=origin[0])
+        y = y.integ(lbnd=s0, k=origin[1])
+        return cls(float(s0), float(s1), kappa_g, kappa_g_prime, theta, x, y)
+
+    @property
+    def length(self) -> float:
+        return self.s1 - self.s0
+
+    def theta(self, s: np.ndarray) -> np.ndarray:
+        return self.theta_series(np.asarray(s, dtype=float))
+
+    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``theta(s)`` and ``f(s)`` (shape ``s.shape + (2,)``) in one sweep."""
+        s = np.asarray(s, dtype=float)
+        t = (2.0 * s - (self.s0 + self.s1)) / (self.s1 - self.s0)
+        values = C.chebval(t, self.stacked)
+        return values[0], np.stack([values[1], values[2]], axis=-1)
+
+    def position(self, s: np.ndarray) -> np.ndarray:
+        """Flat crease ``f(s)``, shape ``s.shape + (2,)``."""
+        s = np.asarray(s, dtype=float)
+        return np.stack([self.x_series(s), self.y_series(s)], axis=-1)
+
+    def tangent(self, s: np.ndarray) -> np.ndarray:
+        th = self.theta(s)
+        return np.stack([np.cos(th), np.sin(th)], axis=-1)
+
+    def normal(self, s: np.ndarray) -> np.ndarray:
+        """Left normal ``N``: the tangent turned by +90 degrees."""
+        th = self.theta(s)
+        return np.stack([-np.sin(th), np.cos(th)], axis=-1)
+
+
+@dataclass(frozen=True)
+class Sheet:
+    """The flat sheet: a crease and a width on each side [Badger 2019 eq. 15]."""
+
+    crease: FlatCrease
+    width_left: Function
+    width_left_prime: Function
+    width_right: Function
+    width_right_prime: Function
+
+    def width(self, side: str, s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        w = self.width_left(s) if side == "left" else self.width_right(s)
+        return np.broadcast_to(np.asarray(w, dtype=float), s.shape)
+
+    def width_prime(self, side: str, s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        w = self.width_left_prime(s) if side == "left" else self.width_right_prime(s)
+        return np.broadcast_to(np.asarray(w, dtype=float), s.shape)
+
+    def edge(self, side: str, s: np.ndarray) -> np.ndarray:
+        """Free edge ``chi(s) = f(s) + sigma w(s) N(s)`` [eq. 15], ``(..., 2)``."""
+        sigma = SIGMA[side]
+        theta, f = self.crease.evaluate(s)
+        normal = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+        return f + (sigma * self.width(side, s))[..., None] * normal
+
+    @cached_property
+    def corners(self) -> dict[str, np.ndarray]:
+        """Per side, the end segments' points ``[[f(s0), chi(s0)], [f(s1), chi(s1)]]``."""
+        ends = np.array([self.crease.s0, self.crease.s1])
+        f = self.crease.position(ends)
+        return {side: np.stack([f, self.edge(side, ends)], axis=1) for side in SIGMA}
+
+    def edge_and_derivative(self, side: str, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``chi(s)`` and ``chi'(s) = (1 - sigma w kappa_g) T + sigma w' N``."""
+        sigma = SIGMA[side]
+        s = np.asarray(s, dtype=float)
+        theta, f = self.crease.evaluate(s)
+        T = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+        N = np.stack([-T[..., 1], T[..., 0]], axis=-1)
+        w = self.width(side, s)
+        wp = self.width_prime(side, s)
+        k = np.broadcast_to(self.crease.kappa_g(s), s.shape)
+        chi = f + (sigma * w)[..., None] * N
+        dchi = (1.0 - sigma * w * k)[..., None] * T + (sigma * wp)[..., None] * N
+        return chi, dchi
+
+    def check(self, *, samples: int = 4001) -> None:
+        """Refuse a sheet that cannot exist.
+
+        Widths must be finite and positive, and the edge of each side must not
+        fold back over itself: ``sigma kappa_g w < 1`` (the inner edge of a
+        sheet wider than the local radius of curvature self-intersects).
+
+        Raises
+        ------
+        SheetError
+            Naming the side, the ``s`` where it fails and the numbers.
+        """
+        s = np.linspace(self.crease.s0, self.crease.s1, samples)
+        k = np.broadcast_to(self.crease.kappa_g(s), s.shape)
+        if not np.all(np.isfinite(k)):
+            i = int(np.argmin(np.isfinite(k)))
+            raise SheetError(f"crease.kappa_g is not finite at s = {s[i]:.6g}")
+        for side, sigma in SIGMA.items():
+            key = f"sheet.width_{side}"
+            w = self.width(side, s)
+            bad = ~np.isfinite(w) | (w <= 0)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise SheetError(f"{key}: width must be finite and > 0, got {w[i]:.6g} "
+                                 f"at s = {s[i]:.6g}")
+            reach = sigma * k * w
+            if reach.max() >= 1.0:
+                i = int(np.argmax(reach))
+                radius = 1.0 / abs(k[i])
+                raise SheetError(
+                    f"{key}: the {side} edge self-intersects at s = {s[i]:.6g}: width "
+                    f"{w[i]:.6g} reaches past the local radius of curvature {radius:.6g} "
+                    f"on the inner side of the crease; make the {side} side narrower than "
+                    f"{radius:.6g} there"
+                )

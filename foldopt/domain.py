@@ -1,0 +1,191 @@
+"""The restricted domain: how far each ruling runs inside the flat sheet.
+
+A side of the flat sheet is bounded by the crease, its free edge
+``chi(u) = f(u) + sigma w(u) N(u)`` [Badger 2019 eq. 15] and the two straight
+end segments ``f(s0) -> chi(s0)``, ``f(s1) -> chi(s1)``. The ruling from
+``f(s)`` runs in the flat plane along ``e = cos(beta) T + sigma sin(beta) N``
+(angle ``theta + sigma beta``) and is sheet up to the first boundary point
+it meets, at distance ``v_exit`` (the paper's eqs. 16-18 find the ruling
+through each edge point instead; where rulings reach the edge the two agree).
+
+The edge crossing is found by a vectorized Newton iteration on the edge
+parameter ``u``, started from the ruling's own ``s``, so the cost grows like
+the number of rulings; the ends are straight segments intersected in
+closed form. Rulings where Newton does not settle fall back to a scan of
+the edge (rare; counted in :attr:`Exits.fallbacks`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from foldopt.crease import SIGMA, Sheet
+
+#: Where each ruling leaves the sheet.
+EXIT_EDGE, EXIT_START, EXIT_END = 0, 1, 2
+
+_NEWTON_STEPS = 12
+_SCAN_POINTS = 2049
+
+
+@dataclass(frozen=True)
+class Exits:
+    """Exit of every ruling of one side.
+
+    Attributes
+    ----------
+    v_exit : distance along the ruling from the crease to the exit point.
+    through : EXIT_EDGE, EXIT_START or EXIT_END per ruling.
+    u_edge : edge parameter of the exit point (nan where it leaves by an end).
+    fallbacks : how many rulings needed the edge scan.
+    """
+
+    v_exit: np.ndarray
+    through: np.ndarray
+    u_edge: np.ndarray
+    fallbacks: int
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def ruling_direction(theta: np.ndarray, beta: np.ndarray, sigma: int) -> np.ndarray:
+    """Unit ruling direction in the flat plane, angle ``theta + sigma beta``."""
+    angle = theta + sigma * beta
+    return np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+
+
+def _edge_newton(sheet: Sheet, side: str, start: np.ndarray, e: np.ndarray, u: np.ndarray):
+    """Newton on ``g(u) = cross(chi(u) - start, e) = 0``, u clamped to [s0, s1]."""
+    s0, s1 = sheet.crease.s0, sheet.crease.s1
+    tol = 1e-12 * max(1.0, sheet.crease.length)
+    converged = np.zeros(u.shape, dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        chi, dchi = sheet.edge_and_derivative(side, u)
+        g = _cross(chi - start, e)
+        dg = _cross(dchi, e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(np.abs(dg) > 1e-300, g / dg, 0.0)
+        u_new = np.clip(u - step, s0, s1)
+        converged = np.abs(u_new - u) <= tol
+        u = u_new
+        if converged.all():
+            break
+    chi = sheet.edge(side, u)
+    g = _cross(chi - start, e)
+    scale = max(1.0, float(np.max(np.abs(sheet.width(side, u)))))
+    ok = converged & (np.abs(g) <= 1e-9 * scale)
+    return u, ok
+
+
+def _edge_scan(sheet: Sheet, side: str, start: np.ndarray, e: np.ndarray, min_v: float):
+    """First crossing of each ray with the edge, on a fine polyline of the edge.
+
+    Used only for the few rulings where Newton does not settle; then polished
+    by Newton from the crossing found.
+    """
+    s0, s1 = sheet.crease.s0, sheet.crease.s1
+    grid = np.linspace(s0, s1, _SCAN_POINTS)
+    rel = sheet.edge(side, grid)[None, :, :] - start[:, None, :]  # (m, M, 2)
+    g = _cross(rel, e[:, None, :])
+    along = np.einsum("imk,ik->im", rel, e)
+    cross_sign = (np.sign(g[:, :-1]) != np.sign(g[:, 1:])) | (g[:, :-1] == 0)
+    denom = g[:, :-1] - g[:, 1:]
+    frac = g[:, :-1] / np.where(denom == 0, 1.0, denom)
+    v = along[:, :-1] + frac * (along[:, 1:] - along[:, :-1])
+    v = np.where(cross_sign & (v > min_v), v, np.inf)
+    j = np.argmin(v, axis=1)
+    rows = np.arange(len(start))
+    v_out = v[rows, j]
+    u_out = np.where(np.isfinite(v_out), grid[j] + frac[rows, j] * (grid[1] - grid[0]), np.nan)
+    hit = np.isfinite(v_out)
+    if hit.any():
+        u_new, ok = _edge_newton(sheet, side, start[hit], e[hit], u_out[hit])
+        v_new = np.einsum("ij,ij->i", sheet.edge(side, u_new) - start[hit], e[hit])
+        good = ok & (np.abs(v_new - v_out[hit]) < 1e-3 * max(1.0, sheet.crease.length))
+        u_out[np.flatnonzero(hit)[good]] = u_new[good]
+        v_out[np.flatnonzero(hit)[good]] = v_new[good]
+    return u_out, v_out
+
+
+def _segment_hits(origin: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarray, min_v: float):
+    """Distance along each ray to the segment ``a -> b`` (inf where it misses)."""
+    ab = b - a
+    denom = _cross(e, ab)
+    rel = a - origin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = _cross(rel, ab) / denom
+        mu = _cross(rel, e) / denom
+    hit = (np.abs(denom) > 1e-14) & (mu >= -1e-12) & (mu <= 1 + 1e-12) & (v > min_v)
+    return np.where(hit, v, np.inf)
+
+
+def ruling_exits(
+    sheet: Sheet,
+    side: str,
+    s: np.ndarray,
+    beta: np.ndarray,
+    *,
+    theta: np.ndarray | None = None,
+) -> Exits:
+    """Where each ruling of ``side`` leaves the flat sheet.
+
+    Parameters
+    ----------
+    sheet : Sheet
+        Crease, widths and edges.
+    side : "left" or "right"
+    s : array
+        Crease points the rulings start from.
+    beta : array
+        Ruling angles in (0, pi) at ``s``.
+    theta : array, optional
+        Tangent angle at ``s`` (computed from the crease if omitted).
+    """
+    sigma = SIGMA[side]
+    crease = sheet.crease
+    s = np.asarray(s, dtype=float)
+    theta_s, start = crease.evaluate(s)
+    theta = theta_s if theta is None else theta
+    e = ruling_direction(theta, beta, sigma)
+    min_v = 1e-12 * max(1.0, crease.length)
+
+    # the edge, by Newton from the ruling's own s (first step: the linearized edge)
+    u, ok = _edge_newton(sheet, side, start, e, s.copy())
+    v_edge = np.einsum("ij,ij->i", sheet.edge(side, u) - start, e)
+    interior = (u > crease.s0) & (u < crease.s1)
+    edge_ok = ok & (v_edge > min_v) & interior
+    # Newton pinned at an end means the edge is not crossed between the ends;
+    # anything else unsettled is scanned
+    pinned = ok | ~interior
+    retry = ~edge_ok & ~pinned
+    fallbacks = int(retry.sum())
+    v_edge = np.where(edge_ok, v_edge, np.inf)
+    u = np.where(edge_ok, u, np.nan)
+    if fallbacks:
+        u_scan, v_scan = _edge_scan(sheet, side, start[retry], e[retry], min_v)
+        u[retry] = u_scan
+        v_edge[retry] = v_scan
+
+    # the two straight ends
+    corners = sheet.corners[side]
+    v_start = _segment_hits(start, e, corners[0, 0], corners[0, 1], min_v)
+    v_end = _segment_hits(start, e, corners[1, 0], corners[1, 1], min_v)
+
+    candidates = np.stack([v_edge, v_start, v_end])
+    through = np.argmin(candidates, axis=0)
+    v_exit = candidates[through, np.arange(len(s))]
+
+    # a ruling that starts on an end and points out of the sheet has no length
+    tangential = e[:, 0] * np.cos(theta_s) + e[:, 1] * np.sin(theta_s)
+    at_start = np.isclose(s, crease.s0, rtol=0, atol=min_v) & (tangential < 0)
+    at_end = np.isclose(s, crease.s1, rtol=0, atol=min_v) & (tangential > 0)
+    v_exit = np.where(at_start | at_end, 0.0, v_exit)
+    through = np.where(at_start, EXIT_START, np.where(at_end, EXIT_END, through))
+    u = np.where(through == EXIT_EDGE, u, np.nan)
+    # a ray that meets nothing cannot happen in a closed region; keep it finite
+    v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)
+    return Exits(v_exit, through.astype(np.int8), u, fallbacks)

@@ -1,0 +1,603 @@
+"""Workshop files from a :class:`~foldopt.result.Result`: meshes, SVG patterns, FOLD.
+
+Everything here is built from the result's arrays alone (numpy + stdlib):
+
+- :func:`build_mesh` / :func:`write_mesh`: the folded sheet as a triangle
+  mesh (``.obj``, ``.stl``, ``.ply``, all ASCII), triangulated along the
+  rulings, with the flat copy of every vertex (the same mesh unfolded).
+- :func:`write_pattern_svg`: the flat crease pattern at true scale, one
+  Inkscape layer each for the outline, the crease and the rulings of each side.
+- :func:`write_fold`: the crease pattern as a FOLD 1.1 file.
+
+Geometry. The ruled part of a side is ``crease + v * ruling`` for
+``0 <= v <= v_exit`` (folded with ``crease_xyz``/``ruling_xyz``, flat with
+``crease_xy``/``ruling_xy``). Its flat boundary is walked with one parameter
+``p``: ``0..1`` along the start end segment ``crease[0] -> edge[0]``,
+``1..2`` along the edge ``edge_xy``, ``2..3`` along the end segment
+``edge[-1] -> crease[-1]``. The ruling exits are monotone in ``p``; what lies
+between the first ruling and the start end segment (and between the last
+ruling and the end segment) is reached by no ruling and stays planar: folded,
+it lies in the tangent plane along that extreme ruling.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from foldopt.result import EXIT_END, EXIT_START, SIDES, Configuration, Result, SideResult
+
+MESH_FORMATS = (".obj", ".stl", ".ply")
+
+#: Default number of rulings per side drawn as hinge lines (SVG, FOLD).
+HINGE_RULINGS = 40
+
+
+def ruling_indices(n: int, count: int | None) -> np.ndarray:
+    """Indices of ``count`` rulings spread evenly over ``n`` grid points (ends included).
+
+    ``None`` (or ``count >= n``) selects every grid point.
+    """
+    if count is None or count >= n:
+        return np.arange(n)
+    if count < 2:
+        raise ValueError(f"need at least 2 rulings, got {count}")
+    return np.unique(np.round(np.linspace(0, n - 1, count)).astype(int))
+
+
+# ---------------------------------------------------------------------------
+# Flat boundary of one side
+# ---------------------------------------------------------------------------
+
+
+def _exit_parameters(fields, side: SideResult) -> np.ndarray:
+    """Boundary parameter ``p`` (see module doc) of every ruling's exit point."""
+    c0, c1 = fields.crease_xy[0], fields.crease_xy[-1]
+    edge = side.edge_xy
+    n_edge = len(edge)
+    exits = side.exit_xy
+    p = np.empty(len(exits))
+
+    start = side.exit_through == EXIT_START
+    end = side.exit_through == EXIT_END
+    along = ~(start | end)
+
+    len0 = np.linalg.norm(edge[0] - c0)
+    len1 = np.linalg.norm(edge[-1] - c1)
+    p[start] = np.linalg.norm(exits[start] - c0, axis=1) / max(len0, 1e-300)
+    p[end] = 3.0 - np.linalg.norm(exits[end] - c1, axis=1) / max(len1, 1e-300)
+
+    if np.any(along):
+        # Nearest point on the edge polyline, as a fractional sample index.
+        a, b = edge[:-1], edge[1:]
+        ab = b - a
+        ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+        q = exits[along][:, None, :]
+        t = np.clip(np.einsum("kij,ij->ki", q - a[None], ab) / ab2[None], 0.0, 1.0)
+        foot = a[None] + t[..., None] * ab[None]
+        dist = np.linalg.norm(q - foot, axis=2)
+        j = np.argmin(dist, axis=1)
+        frac = (j + t[np.arange(len(j)), j]) / max(n_edge - 1, 1)
+        p[along] = 1.0 + frac
+    # Rulings do not cross inside the sheet, so p is monotone in s; remove
+    # round-off only.
+    drop = np.maximum.accumulate(p) - p
+    if np.any(drop > 1e-6):
+        i = int(np.argmax(drop))
+        raise ValueError(
+            f"ruling exits are not monotone along the boundary (ruling {i}): "
+            "the rulings cross inside the sheet"
+        )
+    return np.maximum.accumulate(p)
+
+
+@dataclass(frozen=True)
+class _SideLayout:
+    """Flat faces of one side between consecutive selected rulings."""
+
+    polygons: list[np.ndarray]  # each (k, 2), flat vertices in boundary order
+    planar_start: np.ndarray  # (k, 2) polygon reached by no ruling at s0 (may be empty)
+    planar_end: np.ndarray  # same at s1
+
+
+def _dedupe(poly: np.ndarray, tol: float) -> np.ndarray:
+    """Drop consecutive (cyclic) duplicate points of a polygon."""
+    if len(poly) == 0:
+        return poly
+    keep = np.ones(len(poly), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > tol
+    poly = poly[keep]
+    while len(poly) > 1 and np.linalg.norm(poly[-1] - poly[0]) <= tol:
+        poly = poly[:-1]
+    return poly
+
+
+def _area(poly: np.ndarray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _scale(config: Configuration) -> float:
+    pts = np.concatenate([config.fields.crease_xy, config.left.edge_xy, config.right.edge_xy])
+    return float(np.ptp(pts, axis=0).max()) or 1.0
+
+
+def _side_layout(config: Configuration, side: SideResult, selected: np.ndarray) -> _SideLayout:
+    """Cut one side's flat sheet along the selected rulings.
+
+    Returns the polygons between consecutive selected rulings (and the two
+    end pieces, which reach to the end segments), each as crease samples from
+    ruling A to ruling B, B's exit, the boundary back to A's exit.
+    """
+    f = config.fields
+    n = len(f.s)
+    tol = 1e-9 * _scale(config)
+    p_exit = _exit_parameters(f, side)
+    edge_p = 1.0 + np.arange(len(side.edge_xy)) / max(len(side.edge_xy) - 1, 1)
+
+    # Cut lines: the start end segment (p = 0 at crease[0]), the selected
+    # rulings, the end end segment (p = 3 at crease[-1]).
+    idx = np.concatenate([[0], selected, [n - 1]])
+    pts = np.concatenate([f.crease_xy[:1], side.exit_xy[selected], f.crease_xy[-1:]])
+    par = np.concatenate([[0.0], p_exit[selected], [3.0]])
+
+    polygons = []
+    for k in range(len(idx) - 1):
+        ia, ib = idx[k], idx[k + 1]
+        pa, pb = par[k], par[k + 1]
+        inside = (edge_p > pa + 1e-12) & (edge_p < pb - 1e-12)
+        boundary = side.edge_xy[inside][::-1]
+        poly = np.concatenate(
+            [f.crease_xy[ia : ib + 1], pts[k + 1 : k + 2], boundary, pts[k : k + 1]]
+        )
+        polygons.append(_dedupe(poly, tol))
+
+    def usable(poly):
+        return poly if len(poly) >= 3 and abs(_area(poly)) > tol**2 else np.empty((0, 2))
+
+    return _SideLayout(
+        polygons=polygons, planar_start=usable(polygons[0]), planar_end=usable(polygons[-1])
+    )
+
+
+def _flat_tangent(crease_xy: np.ndarray, s: np.ndarray, i: int) -> np.ndarray:
+    t = np.gradient(crease_xy, s, axis=0)[i]
+    return t / np.linalg.norm(t)
+
+
+def _planar_map(config: Configuration, side: SideResult, i: int):
+    """Isometry of the flat plane onto the folded tangent plane along ruling ``i``.
+
+    The tangent plane along a ruling is spanned by the crease tangent and the
+    ruling (the same angle ``beta`` apart flat and folded), so writing a flat
+    point as ``crease + a T + b d`` and mapping it to the same combination of
+    the folded vectors is an isometry.
+    """
+    f = config.fields
+    basis2 = np.stack([_flat_tangent(f.crease_xy, f.s, i), side.ruling_xy[i]], axis=1)
+    basis3 = np.stack([f.frame_xyz[i, 0], side.ruling_xyz[i]], axis=1)
+    inv = np.linalg.inv(basis2)
+    c2, c3 = f.crease_xy[i], f.crease_xyz[i]
+
+    def to3(xy: np.ndarray) -> np.ndarray:
+        coef = (np.asarray(xy) - c2) @ inv.T
+        return c3 + coef @ basis3.T
+
+    return to3
+
+
+# ---------------------------------------------------------------------------
+# Triangle mesh of the folded sheet
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh of the folded sheet and its flat copy.
+
+    ``xyz[k]`` (folded) and ``xy[k]`` (flat) are the same material point;
+    ``faces`` index both. ``side[f]`` is 0 (left) or 1 (right) per face,
+    ``planar[f]`` marks faces of the planar pieces no ruling reaches.
+    """
+
+    xyz: np.ndarray
+    xy: np.ndarray
+    faces: np.ndarray
+    side: np.ndarray
+    planar: np.ndarray
+    path: Path | None = None
+
+
+def build_mesh(
+    result: Result,
+    *,
+    rulings: int | None = None,
+    segments: int = 8,
+    planar: bool = True,
+    configuration: str = "solution",
+) -> Mesh:
+    """Triangulate both sides of the folded sheet along the rulings.
+
+    Each selected ruling (``rulings`` of them, default every grid point)
+    carries ``segments + 1`` vertices at ``v = k / segments * v_exit``; the
+    strips between consecutive rulings are split into two triangles per cell.
+    The crease vertices are shared by the two sides. With ``planar``, the end
+    pieces no ruling reaches are added as fans, placed in the tangent plane of
+    their extreme ruling.
+    """
+    if segments < 1:
+        raise ValueError(f"segments must be >= 1, got {segments}")
+    config: Configuration = getattr(result, configuration)
+    f = config.fields
+    n = len(f.s)
+    sel = ruling_indices(n, rulings)
+    m = len(sel)
+    k = np.arange(segments + 1) / segments
+
+    xyz = [f.crease_xyz[sel]]
+    xy = [f.crease_xy[sel]]
+    faces, face_side, face_planar = [], [], []
+    offset = m
+    scale = _scale(config)
+    for side_id, name in enumerate(SIDES):
+        side = config.side(name)
+        v = side.v_exit[sel][:, None] * k[None, 1:]  # (m, segments)
+        pts3 = f.crease_xyz[sel][:, None] + v[..., None] * side.ruling_xyz[sel][:, None]
+        pts2 = f.crease_xy[sel][:, None] + v[..., None] * side.ruling_xy[sel][:, None]
+        xyz.append(pts3.reshape(-1, 3))
+        xy.append(pts2.reshape(-1, 2))
+
+        def vid(i, j, offset=offset):
+            # vertex id of ruling i (in sel), segment j (0 = crease)
+            return np.where(j == 0, i, offset + i * segments + (j - 1))
+
+        ii, jj = np.meshgrid(np.arange(m - 1), np.arange(segments), indexing="ij")
+        ii, jj = ii.ravel(), jj.ravel()
+        a, b = vid(ii, jj), vid(ii + 1, jj)
+        c, d = vid(ii + 1, jj + 1), vid(ii, jj + 1)
+        tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+        faces.append(tri)
+        face_side.append(np.full(len(tri), side_id))
+        face_planar.append(np.zeros(len(tri), dtype=bool))
+        offset += m * segments
+
+        if planar:
+            layout = _side_layout(config, side, np.array([0, n - 1]))
+            for poly, i in ((layout.planar_start, 0), (layout.planar_end, n - 1)):
+                if len(poly) < 3:
+                    continue
+                to3 = _planar_map(config, side, i)
+                base = offset
+                xy.append(poly)
+                xyz.append(to3(poly))
+                offset += len(poly)
+                # Fan from the crease point (vertex 0 of the polygon).
+                j = np.arange(1, len(poly) - 1)
+                tri = np.stack([np.full(len(j), base), base + j, base + j + 1], axis=1)
+                faces.append(tri)
+                face_side.append(np.full(len(tri), side_id))
+                face_planar.append(np.ones(len(tri), dtype=bool))
+
+    xyz_all = np.concatenate(xyz)
+    xy_all = np.concatenate(xy)
+    tri = np.concatenate(faces)
+    # Drop degenerate triangles (rulings of zero length at the ends).
+    e1 = xy_all[tri[:, 1]] - xy_all[tri[:, 0]]
+    e2 = xy_all[tri[:, 2]] - xy_all[tri[:, 0]]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    keep = area > 1e-14 * scale**2
+    # Orient every triangle counterclockwise in the flat copy.
+    tri = tri[keep]
+    e1, e2 = e1[keep], e2[keep]
+    cw = (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) < 0
+    tri[cw] = tri[cw][:, [0, 2, 1]]
+    return Mesh(
+        xyz=xyz_all,
+        xy=xy_all,
+        faces=tri,
+        side=np.concatenate(face_side)[keep],
+        planar=np.concatenate(face_planar)[keep],
+    )
+
+
+def _write_obj(mesh: Mesh, fh, name: str) -> None:
+    fh.write(f"# foldopt folded sheet: {name}\n")
+    fh.write("# v: folded position; vt: the same point on the flat sheet\n")
+    fh.write(f"o {name}\n")
+    for x, y, z in mesh.xyz:
+        fh.write(f"v {x:.12g} {y:.12g} {z:.12g}\n")
+    for u, v in mesh.xy:
+        fh.write(f"vt {u:.12g} {v:.12g}\n")
+    for a, b, c in mesh.faces + 1:
+        fh.write(f"f {a}/{a} {b}/{b} {c}/{c}\n")
+
+
+def _normals(mesh: Mesh) -> np.ndarray:
+    p = mesh.xyz[mesh.faces]
+    nrm = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    length = np.linalg.norm(nrm, axis=1, keepdims=True)
+    return np.divide(nrm, length, out=np.zeros_like(nrm), where=length > 0)
+
+
+def _write_stl(mesh: Mesh, fh, name: str) -> None:
+    fh.write(f"solid {name}\n")
+    for tri, nrm in zip(mesh.faces, _normals(mesh), strict=True):
+        fh.write(f"  facet normal {nrm[0]:.9g} {nrm[1]:.9g} {nrm[2]:.9g}\n    outer loop\n")
+        for x, y, z in mesh.xyz[tri]:
+            fh.write(f"      vertex {x:.12g} {y:.12g} {z:.12g}\n")
+        fh.write("    endloop\n  endfacet\n")
+    fh.write(f"endsolid {name}\n")
+
+
+def _write_ply(mesh: Mesh, fh, name: str) -> None:
+    fh.write("ply\nformat ascii 1.0\n")
+    fh.write(f"comment foldopt folded sheet: {name}\n")
+    fh.write("comment u v: the same point on the flat sheet\n")
+    fh.write(f"element vertex {len(mesh.xyz)}\n")
+    fh.write("property double x\nproperty double y\nproperty double z\n")
+    fh.write("property double u\nproperty double v\n")
+    fh.write(f"element face {len(mesh.faces)}\n")
+    fh.write("property list uchar int vertex_indices\nend_header\n")
+    for (x, y, z), (u, v) in zip(mesh.xyz, mesh.xy, strict=True):
+        fh.write(f"{x:.12g} {y:.12g} {z:.12g} {u:.12g} {v:.12g}\n")
+    for a, b, c in mesh.faces:
+        fh.write(f"3 {a} {b} {c}\n")
+
+
+def _safe_name(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name) or "foldopt"
+
+
+def write_mesh(
+    result: Result,
+    path: str | os.PathLike,
+    *,
+    rulings: int | None = None,
+    segments: int = 8,
+    planar: bool = True,
+) -> Mesh:
+    """Write the folded sheet as ``.obj``, ``.stl`` or ``.ply`` (ASCII, by suffix).
+
+    Returns the :class:`Mesh` written, with the flat copy of its vertices
+    (``Mesh.xy``; the OBJ and PLY files carry it too, as ``vt`` / ``u v``).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    writers = {".obj": _write_obj, ".stl": _write_stl, ".ply": _write_ply}
+    if suffix not in writers:
+        raise ValueError(
+            f"{path}: unknown mesh format {suffix!r}; use one of {', '.join(MESH_FORMATS)}"
+        )
+    mesh = build_mesh(result, rulings=rulings, segments=segments, planar=planar)
+    with open(path, "w", encoding="ascii", newline="\n") as fh:
+        writers[suffix](mesh, fh, _safe_name(result.name))
+    return Mesh(mesh.xyz, mesh.xy, mesh.faces, mesh.side, mesh.planar, path)
+
+
+# ---------------------------------------------------------------------------
+# SVG crease pattern
+# ---------------------------------------------------------------------------
+
+SVG_NS = "http://www.w3.org/2000/svg"
+INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
+
+_SVG_STYLE = {
+    "outline": "fill:none;stroke:#000000;stroke-width:{w}",
+    "crease": "fill:none;stroke:#d00000;stroke-width:{w}",
+    "rulings-left": "fill:none;stroke:#0072b2;stroke-width:{w};stroke-dasharray:{d}",
+    "rulings-right": "fill:none;stroke:#e69f00;stroke-width:{w};stroke-dasharray:{d}",
+}
+
+
+def sheet_outline(config: Configuration) -> np.ndarray:
+    """Closed flat outline of the whole sheet: left edge, end, right edge back, start."""
+    f = config.fields
+    return np.concatenate(
+        [f.crease_xy[:1], config.left.edge_xy, f.crease_xy[-1:], config.right.edge_xy[::-1]]
+    )
+
+
+def write_pattern_svg(
+    result: Result,
+    path: str | os.PathLike,
+    *,
+    unit_mm: float = 10.0,
+    rulings: int | None = HINGE_RULINGS,
+    margin: float = 0.05,
+) -> Path:
+    """Write the flat crease pattern as a true-scale SVG.
+
+    One model unit is ``unit_mm`` millimetres: ``width``/``height`` are given
+    in mm and the ``viewBox`` in mm too (model units times ``unit_mm``), so
+    printed at 100 % the pattern has its true size. Seen from the same side
+    as the plots (y up; the SVG's y axis is flipped). Layers (Inkscape):
+    ``outline``, ``crease``, ``rulings-left``, ``rulings-right``; rulings are
+    the hinge lines, ``rulings`` per side (dashed).
+    """
+    if not unit_mm > 0:
+        raise ValueError(f"unit_mm must be > 0, got {unit_mm}")
+    path = Path(path)
+    config = result.solution
+    f = config.fields
+    outline = sheet_outline(config)
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    pad = margin * float(np.max(hi - lo))
+    lo, hi = lo - pad, hi + pad
+    width, height = (hi - lo) * unit_mm
+
+    def tr(p: np.ndarray) -> np.ndarray:
+        p = np.atleast_2d(p)
+        return np.stack([(p[:, 0] - lo[0]) * unit_mm, (hi[1] - p[:, 1]) * unit_mm], axis=1)
+
+    def d_poly(p: np.ndarray, close: bool = False) -> str:
+        q = tr(p)
+        d = "M " + " L ".join(f"{x:.4f},{y:.4f}" for x, y in q)
+        return d + (" Z" if close else "")
+
+    ET.register_namespace("", SVG_NS)
+    ET.register_namespace("inkscape", INKSCAPE_NS)
+    svg = ET.Element(
+        f"{{{SVG_NS}}}svg",
+        {
+            "width": f"{width:.4f}mm",
+            "height": f"{height:.4f}mm",
+            "viewBox": f"0 0 {width:.4f} {height:.4f}",
+            "version": "1.1",
+        },
+    )
+    title = ET.SubElement(svg, f"{{{SVG_NS}}}title")
+    title.text = f"foldopt crease pattern: {result.name} (1 unit = {unit_mm:g} mm)"
+    stroke = f"{0.25:g}"
+    dash = "1.5,1"
+
+    def layer(name: str) -> ET.Element:
+        return ET.SubElement(
+            svg,
+            f"{{{SVG_NS}}}g",
+            {
+                "id": name,
+                f"{{{INKSCAPE_NS}}}groupmode": "layer",
+                f"{{{INKSCAPE_NS}}}label": name,
+                "style": _SVG_STYLE[name].format(w=stroke, d=dash),
+            },
+        )
+
+    g = layer("outline")
+    ET.SubElement(g, f"{{{SVG_NS}}}path", {"id": "outline-path", "d": d_poly(outline, True)})
+    g = layer("crease")
+    ET.SubElement(g, f"{{{SVG_NS}}}path", {"id": "crease-path", "d": d_poly(f.crease_xy)})
+    sel = ruling_indices(len(f.s), rulings)
+    tol = 1e-9 * _scale(config)
+    for name in SIDES:
+        side = config.side(name)
+        g = layer(f"rulings-{name}")
+        for i in sel:
+            if side.v_exit[i] <= tol:
+                continue
+            seg = np.stack([f.crease_xy[i], side.exit_xy[i]])
+            ET.SubElement(
+                g, f"{{{SVG_NS}}}path", {"id": f"ruling-{name}-{i}", "d": d_poly(seg)}
+            )
+    tree = ET.ElementTree(svg)
+    ET.indent(tree)
+    tree.write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
+# ---------------------------------------------------------------------------
+# FOLD crease pattern
+# ---------------------------------------------------------------------------
+
+
+def fold_data(result: Result, *, rulings: int | None = HINGE_RULINGS) -> dict:
+    """The crease pattern as a FOLD 1.1 dictionary (flat, 2-D vertices).
+
+    Faces are the flat pieces between consecutive hinge rulings (and the end
+    pieces up to the end segments), both sides. Edge assignments: ``B`` on the
+    sheet boundary, ``V``/``M`` on the crease, ``F`` (flat hinge) on rulings.
+    """
+    config = result.solution
+    f = config.fields
+    n = len(f.s)
+    sel = ruling_indices(n, rulings)
+    scale = _scale(config)
+    tol = 1e-9 * scale
+
+    polys = []
+    for name in SIDES:
+        polys += _side_layout(config, config.side(name), sel).polygons
+    polys = [p for p in polys if len(p) >= 3 and abs(_area(p)) > tol**2]
+
+    # Shared vertex list: merge points that coincide (to tol).
+    allpts = np.concatenate([f.crease_xy, *polys])
+    key = np.round(allpts / tol).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(first)  # keep the crease vertices first, in order
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    vid = rank[inverse]
+    vertices = allpts[first[order]]
+    crease_ids = vid[:n]
+
+    faces = []
+    start = n
+    for p in polys:
+        ids = list(vid[start : start + len(p)])
+        start += len(p)
+        clean = [v for j, v in enumerate(ids) if v != ids[j - 1]]
+        if len(clean) < 3:
+            continue
+        if _area(vertices[clean]) < 0:
+            clean = clean[::-1]
+        faces.append([int(v) for v in clean])
+
+    # Edges from the faces, with how many faces each borders.
+    count: dict[tuple[int, int], int] = {}
+    for face in faces:
+        for a, b in zip(face, face[1:] + face[:1], strict=True):
+            e = (min(a, b), max(a, b))
+            count[e] = count.get(e, 0) + 1
+    crease_pos = {int(v): i for i, v in enumerate(crease_ids)}
+
+    # Mountain or valley, from the folded geometry: seen from +z (the side the
+    # flat pattern is drawn on, x right, y up), the crease is a valley where the
+    # right flap lies on the top side of the left flap: det(T, U_L, U_R) > 0,
+    # with U the unit direction into each flap normal to T.
+    T = f.frame_xyz[:, 0]
+
+    def into(side: SideResult) -> np.ndarray:
+        d = side.ruling_xyz - np.einsum("ij,ij->i", side.ruling_xyz, T)[:, None] * T
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    valley = np.einsum("ij,ij->i", T, np.cross(into(config.left), into(config.right))) >= 0
+
+    edges, assignment, angle = [], [], []
+    for (a, b), c in sorted(count.items()):
+        edges.append([a, b])
+        ia, ib = crease_pos.get(a), crease_pos.get(b)
+        if ia is not None and ib is not None and abs(ia - ib) == 1:
+            i = min(ia, ib)
+            g = float(np.degrees(0.5 * (f.gamma[i] + f.gamma[i + 1])))
+            is_valley = bool(valley[i] or valley[i + 1])
+            # FOLD convention: edges_foldAngle is positive for valley folds,
+            # negative for mountain folds, 0 for flat and boundary edges.
+            assignment.append("V" if is_valley else "M")
+            angle.append(g if is_valley else -g)
+        elif c == 1:
+            assignment.append("B")
+            angle.append(0.0)
+        else:
+            assignment.append("F")
+            angle.append(0.0)
+
+    return {
+        "file_spec": 1.1,
+        "file_creator": "foldopt",
+        "file_title": result.name,
+        "file_classes": ["singleModel"],
+        "frame_title": f"{result.name}: crease pattern",
+        "frame_classes": ["creasePattern"],
+        "frame_attributes": ["2D"],
+        "frame_unit": "unit",
+        "vertices_coords": [[float(x), float(y)] for x, y in vertices],
+        "edges_vertices": edges,
+        "edges_assignment": assignment,
+        "edges_foldAngle": angle,
+        "faces_vertices": faces,
+    }
+
+
+def write_fold(
+    result: Result, path: str | os.PathLike, *, rulings: int | None = HINGE_RULINGS
+) -> Path:
+    """Write the crease pattern as a FOLD 1.1 JSON file (see :func:`fold_data`)."""
+    path = Path(path)
+    data = fold_data(result, rulings=rulings)
+    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return path

@@ -1,0 +1,281 @@
+"""Minimise the fold energy over the Legendre coefficients of ``tau`` and ``gamma``.
+
+Modes [Badger 2019 Secs. 4.1-4.2; contract]:
+
+- ``uniform``: ``gamma`` fixed, ``tau`` free, bending energy only.
+- ``natural``: ``tau`` and ``gamma`` free, total energy [eq. 21].
+- ``fixed``: no optimization, the energy of the given fields.
+
+Constraints: ``upsilon_exit >= margin`` on every ruling of both sides
+[eq. 22] and ``0 < gamma < pi`` at every node. SLSQP, with the objective and
+the constraints evaluated together once per point and their derivatives by
+central differences of those shared evaluations.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from foldopt.basis import LegendreBasis, gauss_legendre
+from foldopt.crease import SIGMA, Sheet
+from foldopt.domain import Exits, ruling_exits
+from foldopt.energy import crease_energy_density, ruling_energy, upsilon_exit
+from foldopt.fields import CreaseFields, SideFields, crease_fields, side_fields
+
+MODES = ("natural", "uniform", "fixed")
+
+#: Keep ``gamma`` this far inside (0, pi) at the nodes.
+GAMMA_MARGIN = 1e-3
+
+
+class InfeasibleStartError(ValueError):
+    """The starting fold violates the constraints."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything one point of coefficient space gives, at the nodes."""
+
+    tau_coeffs: np.ndarray
+    gamma_coeffs: np.ndarray
+    crease: CreaseFields
+    sides: dict[str, SideFields]
+    exits: dict[str, Exits]
+    upsilon_exit: dict[str, np.ndarray]
+    ruling_energy: dict[str, np.ndarray]
+    bending: dict[str, float]
+    crease_energy: float
+
+    @property
+    def total(self) -> float:
+        return self.bending["left"] + self.bending["right"] + self.crease_energy
+
+    @property
+    def min_upsilon(self) -> float:
+        return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
+
+
+class EnergyModel:
+    """The energy of a sheet as a function of the coefficients.
+
+    What does not change between evaluations (flat crease at the nodes,
+    basis matrices, quadrature weights) is computed once here.
+
+    Parameters
+    ----------
+    sheet : Sheet
+    degree : int
+        Legendre degree of ``tau`` and ``gamma``.
+    nodes : int
+        Gauss-Legendre nodes along the crease.
+    K, gamma0 : float
+        Crease stiffness and preset angle [eq. 20].
+    crease_energy : bool
+        Include ``E_C`` (natural, fixed) or not (uniform).
+    """
+
+    def __init__(
+        self,
+        sheet: Sheet,
+        *,
+        degree: int,
+        nodes: int,
+        K: float,
+        gamma0: float,
+        crease_energy: bool = True,
+    ) -> None:
+        crease = sheet.crease
+        self.sheet = sheet
+        self.basis = LegendreBasis(crease.s0, crease.s1, degree)
+        self.s, self.weights = gauss_legendre(crease.s0, crease.s1, nodes)
+        self.matrices = self.basis.matrices(self.s)
+        self.kappa_g = np.broadcast_to(crease.kappa_g(self.s), self.s.shape).astype(float)
+        self.kappa_g_prime = np.broadcast_to(crease.kappa_g_prime(self.s), self.s.shape)
+        self.theta = crease.theta(self.s)
+        self.K = float(K)
+        self.gamma0 = float(gamma0)
+        self.crease_energy = bool(crease_energy)
+        self.evaluations = 0
+
+    def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> Evaluation:
+        """Fields, exits, upsilon and energies at the nodes."""
+        self.evaluations += 1
+        tau_coeffs = np.asarray(tau_coeffs, dtype=float)
+        gamma_coeffs = np.asarray(gamma_coeffs, dtype=float)
+        with np.errstate(all="ignore"):
+            cf = crease_fields(self.kappa_g, self.kappa_g_prime, self.matrices,
+                               tau_coeffs, gamma_coeffs)
+            sides, exits, ups, dens, bend = {}, {}, {}, {}, {}
+            for name, sigma in SIGMA.items():
+                sf = side_fields(cf, sigma)
+                ex = ruling_exits(self.sheet, name, self.s, sf.beta, theta=self.theta)
+                sides[name], exits[name] = sf, ex
+                ups[name] = upsilon_exit(sf, ex.v_exit)
+                dens[name] = ruling_energy(sf, ex.v_exit)
+                bend[name] = float(self.weights @ dens[name])
+            ec = 0.0
+            if self.crease_energy:
+                ec = float(self.weights @ crease_energy_density(cf.gamma, K=self.K,
+                                                                gamma0=self.gamma0))
+        return Evaluation(tau_coeffs, gamma_coeffs, cf, sides, exits, ups, dens, bend, ec)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Optimizer outcome."""
+
+    tau_coeffs: np.ndarray
+    gamma_coeffs: np.ndarray
+    evaluation: Evaluation
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    seconds: float
+
+
+def _constraints(ev: Evaluation, margin: float) -> np.ndarray:
+    g = ev.crease.gamma
+    return np.concatenate([
+        ev.upsilon_exit["left"] - margin,
+        ev.upsilon_exit["right"] - margin,
+        g - GAMMA_MARGIN,
+        (np.pi - GAMMA_MARGIN) - g,
+    ])
+
+
+def solve(
+    model: EnergyModel,
+    *,
+    mode: str,
+    tau_coeffs: np.ndarray,
+    gamma_coeffs: np.ndarray,
+    margin: float = 1e-3,
+    maxiter: int = 300,
+    ftol: float = 1e-12,
+    callback: Callable[[int, float], None] | None = None,
+) -> Solution:
+    """Minimise the energy of ``model`` from the given start.
+
+    Parameters
+    ----------
+    model : EnergyModel
+    mode : "natural", "uniform" or "fixed"
+    tau_coeffs, gamma_coeffs : arrays
+        The start (uniform: ``gamma_coeffs`` stays fixed; fixed: both do).
+    margin : float
+        Required ``upsilon_exit`` on every ruling.
+    maxiter, ftol : SLSQP's iteration limit and tolerance.
+    callback : called as ``callback(iteration, energy)`` after each iteration.
+
+    Raises
+    ------
+    InfeasibleStartError
+        If the start violates the constraints (except in ``fixed`` mode,
+        where the energy of the given fields is reported as it is).
+    """
+    if mode not in MODES:
+        raise ValueError(f"fold.mode: unknown mode {mode!r}; expected one of {MODES}")
+    tau_start = np.asarray(tau_coeffs, dtype=float).copy()
+    gamma_start = np.asarray(gamma_coeffs, dtype=float).copy()
+    n = tau_start.size
+    t_begin = time.perf_counter()
+    evals_before = model.evaluations
+    start = model.evaluate(tau_start, gamma_start)
+    if mode == "fixed":
+        return Solution(tau_start, gamma_start, start, True, "fixed fields: no optimization",
+                        0, model.evaluations - evals_before, time.perf_counter() - t_begin)
+    violated = _constraints(start, margin)
+    if not np.all(np.isfinite(violated)) or violated.min() < 0:
+        raise InfeasibleStartError(_describe_violation(model, start, margin))
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if mode == "uniform":
+            return x, gamma_start
+        return x[:n], x[n:]
+
+    x0 = tau_start if mode == "uniform" else np.concatenate([tau_start, gamma_start])
+    cache: dict[bytes, Evaluation] = {}
+
+    def at(x: np.ndarray) -> Evaluation:
+        key = np.asarray(x, dtype=float).tobytes()
+        ev = cache.get(key)
+        if ev is None:
+            if len(cache) > 4 * x0.size + 8:
+                cache.clear()
+            ev = cache[key] = model.evaluate(*unpack(x))
+        return ev
+
+    scale = max(abs(start.total), 1e-12)
+    step = 1e-6
+
+    def objective(x):
+        return at(x).total / scale
+
+    def central(x, fn):
+        cols = []
+        for j in range(x.size):
+            h = step * max(1.0, abs(x[j]))
+            xp, xm = x.copy(), x.copy()
+            xp[j] += h
+            xm[j] -= h
+            cols.append((fn(at(xp)) - fn(at(xm))) / (2 * h))
+        return np.stack(cols, axis=-1)
+
+    def objective_grad(x):
+        return central(x, lambda ev: np.array(ev.total / scale))
+
+    def cons(x):
+        return _constraints(at(x), margin)
+
+    def cons_jac(x):
+        return central(x, lambda ev: _constraints(ev, margin))
+
+    iteration = [0]
+
+    def on_iteration(xk):
+        iteration[0] += 1
+        if callback is not None:
+            callback(iteration[0], at(xk).total)
+
+    res = minimize(
+        objective,
+        x0,
+        jac=objective_grad,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+        options={"maxiter": maxiter, "ftol": ftol},
+        callback=on_iteration,
+    )
+    tau_c, gamma_c = unpack(np.asarray(res.x, dtype=float))
+    final = model.evaluate(tau_c, gamma_c)
+    feasible = bool(np.all(_constraints(final, margin) >= -1e-9))
+    success = bool(res.success) and feasible and np.isfinite(final.total)
+    message = str(res.message)
+    if res.success and not feasible:
+        message += f"; but the end point violates the constraints (min upsilon_exit " \
+                   f"{final.min_upsilon:.3g} < margin {margin:g})"
+    return Solution(
+        tau_c.copy(), gamma_c.copy(), final, success, message, int(res.nit),
+        model.evaluations - evals_before, time.perf_counter() - t_begin,
+    )
+
+
+def _describe_violation(model: EnergyModel, ev: Evaluation, margin: float) -> str:
+    for name in ("left", "right"):
+        u = ev.upsilon_exit[name]
+        if not np.all(np.isfinite(u)) or u.min() < margin:
+            i = int(np.nanargmin(np.where(np.isfinite(u), u, -np.inf)))
+            return (f"the starting fold is infeasible: on the {name} side the ruling at "
+                    f"s = {model.s[i]:.6g} reaches its edge of regression inside the sheet "
+                    f"(upsilon_exit = {u[i]:.3g} < margin {margin:g}); start from another "
+                    f"fold.gamma / fold.tau, or narrow the sheet there")
+    g = ev.crease.gamma
+    i = int(np.argmin(np.minimum(g, np.pi - g)))
+    return (f"the starting fold is infeasible: gamma = {g[i]:.6g} at s = {model.s[i]:.6g} "
+            f"is outside (0, pi); change fold.gamma")

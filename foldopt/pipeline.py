@@ -1,0 +1,130 @@
+"""From a validated spec to a :class:`~foldopt.result.Result`.
+
+The one place where the spec's objects meet the numerical core::
+
+    Spec -> Sheet (crease) -> EnergyModel (fields, domain, energy)
+         -> solve (optimize) -> Configuration on the output grid -> Result
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy
+
+from foldopt import __version__
+from foldopt.crease import SIGMA, FlatCrease, Sheet
+from foldopt.domain import ruling_direction, ruling_exits
+from foldopt.energy import ruling_energy, upsilon_exit
+from foldopt.fields import crease_fields, side_fields
+from foldopt.optimize import EnergyModel, Evaluation, Solution, solve
+from foldopt.result import Configuration, Energy, Fields, OptimizerReport, Result, SideResult
+from foldopt.spec import Spec
+from foldopt.surface import fold_crease, ruling_vectors
+
+
+def build_sheet(spec: Spec) -> Sheet:
+    """The flat crease and sheet of ``spec``, checked (raises ``SheetError``)."""
+    c = spec.crease
+    crease = FlatCrease.from_curvature(c.kappa_g, c.kappa_g.derivative, c.s0, c.s1)
+    w = spec.sheet
+    sheet = Sheet(crease, w.width_left, w.width_left.derivative,
+                  w.width_right, w.width_right.derivative)
+    sheet.check()
+    return sheet
+
+
+def configuration(
+    model: EnergyModel, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, *, grid_points: int,
+    evaluation: Evaluation | None = None,
+) -> Configuration:
+    """Evaluate a fold on the uniform output grid (energies from the nodes)."""
+    ev = evaluation if evaluation is not None else model.evaluate(tau_coeffs, gamma_coeffs)
+    sheet, basis = model.sheet, model.basis
+    crease = sheet.crease
+    s = np.linspace(crease.s0, crease.s1, grid_points)
+    k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
+    kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
+    with np.errstate(all="ignore"):
+        cf = crease_fields(k, kp, basis.matrices(s), tau_coeffs, gamma_coeffs)
+    theta = crease.theta(s)
+    xy = crease.position(s)
+    t0 = theta[0]
+    frame0 = np.array([[np.cos(t0), np.sin(t0), 0.0], [-np.sin(t0), np.cos(t0), 0.0],
+                       [0.0, 0.0, 1.0]])
+    xyz, frame = fold_crease(
+        s, crease.kappa_g,
+        lambda x: basis.evaluate(tau_coeffs, x), lambda x: basis.evaluate(gamma_coeffs, x),
+        origin=np.array([xy[0, 0], xy[0, 1], 0.0]), frame=frame0,
+    )
+    sides = {}
+    for name, sigma in SIGMA.items():
+        with np.errstate(all="ignore"):
+            sf = side_fields(cf, sigma)
+        ex = ruling_exits(sheet, name, s, sf.beta, theta=theta)
+        e_xy = ruling_direction(theta, sf.beta, sigma)
+        d_xyz = ruling_vectors(frame, sf.beta, cf.gamma, sigma)
+        sides[name] = SideResult(
+            sigma=sigma,
+            beta=sf.beta,
+            v0=sf.v0,
+            v_exit=ex.v_exit,
+            kappa_p=sf.kappa_p,
+            ruling_energy=ruling_energy(sf, ex.v_exit),
+            upsilon_exit=upsilon_exit(sf, ex.v_exit),
+            exit_through=ex.through,
+            exit_xy=xy + ex.v_exit[:, None] * e_xy,
+            exit_xyz=xyz + ex.v_exit[:, None] * d_xyz,
+            ruling_xy=e_xy,
+            ruling_xyz=d_xyz,
+            edge_xy=sheet.edge(name, s),
+        )
+    fields = Fields(s=s, tau=cf.tau, gamma=cf.gamma, kappa_g=k, kappa_n=cf.kappa_n,
+                    crease_xy=xy, crease_xyz=xyz, frame_xyz=frame)
+    energy = Energy(ev.bending["left"], ev.bending["right"], ev.crease_energy)
+    return Configuration(np.asarray(tau_coeffs, float), np.asarray(gamma_coeffs, float),
+                         energy, fields, sides["left"], sides["right"])
+
+
+def run(spec: Spec, *, callback: Callable[[int, float], None] | None = None) -> Result:
+    """Solve ``spec``: its fold in the spec's mode, and the planar-uniform baseline.
+
+    Raises
+    ------
+    SheetError
+        The sheet cannot exist.
+    InfeasibleStartError
+        The starting fold violates the constraints.
+    """
+    sheet = build_sheet(spec)
+    model = EnergyModel(
+        sheet, degree=spec.basis.degree, nodes=spec.basis.nodes, K=spec.material.K,
+        gamma0=spec.material.gamma0, crease_energy=spec.fold.mode != "uniform",
+    )
+    tau_start = np.array(spec.fold.tau, dtype=float)
+    gamma_start = np.array(spec.fold.gamma, dtype=float)
+    sol: Solution = solve(
+        model, mode=spec.fold.mode, tau_coeffs=tau_start, gamma_coeffs=gamma_start,
+        margin=spec.solver.margin, maxiter=spec.solver.maxiter, ftol=spec.solver.ftol,
+        callback=callback,
+    )
+    grid = spec.solver.grid_points
+    solution = configuration(model, sol.tau_coeffs, sol.gamma_coeffs, grid_points=grid,
+                             evaluation=sol.evaluation)
+    base_tau = np.zeros_like(tau_start)
+    base_gamma = np.zeros_like(gamma_start)
+    base_gamma[0] = gamma_start[0]
+    baseline = configuration(model, base_tau, base_gamma, grid_points=grid)
+    report = OptimizerReport(
+        success=sol.success, message=sol.message, iterations=sol.iterations,
+        evaluations=sol.evaluations, seconds=sol.seconds,
+        constraint_margin=sol.evaluation.min_upsilon, margin_required=spec.solver.margin,
+    )
+    return Result(
+        name=spec.name, mode=spec.fold.mode, s0=spec.crease.s0, s1=spec.crease.s1,
+        K=spec.material.K, gamma0=spec.material.gamma0, solution=solution, baseline=baseline,
+        optimizer=report, spec_yaml=spec.to_yaml(),
+        metadata={"foldopt_version": __version__, "numpy_version": np.__version__,
+                  "scipy_version": scipy.__version__},
+    )

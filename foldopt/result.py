@@ -1,0 +1,169 @@
+"""The result of a solve: the one object everything downstream reads.
+
+Plots, exports and the CLI read a :class:`Result` (from memory or from the
+HDF5 file written by :mod:`foldopt.store`), never the optimizer's internals.
+All arrays of one result share the output grid ``fields.s`` along the crease.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SIDES = ("left", "right")
+
+#: Codes of ``SideResult.exit_through``: where each ruling leaves the sheet.
+EXIT_EDGE, EXIT_START, EXIT_END = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Energy:
+    """Energies of one configuration [Badger 2019 eqs. 19-21]."""
+
+    bending_left: float
+    bending_right: float
+    crease: float
+
+    @property
+    def total(self) -> float:
+        """Total energy, Eq. (21)."""
+        return self.bending_left + self.bending_right + self.crease
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "bending_left": float(self.bending_left),
+            "bending_right": float(self.bending_right),
+            "crease": float(self.crease),
+            "total": float(self.total),
+        }
+
+
+@dataclass(frozen=True)
+class SideResult:
+    """Per-ruling quantities of one side, on the output grid.
+
+    Attributes
+    ----------
+    sigma : +1 on the left, -1 on the right.
+    beta : ruling angle in (0, pi), from T towards the side.
+    v0 : signed distance to the edge of regression [eq. 7] (+-inf: cylinder).
+    v_exit : length of the ruling inside the sheet.
+    kappa_p : principal curvature on the crease [eq. 13].
+    ruling_energy : bending energy density per unit crease length [eq. 23].
+    upsilon_exit : normalized coordinate at the exit point [eq. 11].
+    exit_through : EXIT_EDGE, EXIT_START or EXIT_END per ruling.
+    exit_xy, exit_xyz : exit point in the flat plane (n, 2) and folded (n, 3).
+    ruling_xy, ruling_xyz : unit ruling direction, flat (n, 2) and folded (n, 3).
+    edge_xy : the free edge chi(s) of this side in the flat plane (n, 2) [eq. 15].
+    """
+
+    sigma: int
+    beta: np.ndarray
+    v0: np.ndarray
+    v_exit: np.ndarray
+    kappa_p: np.ndarray
+    ruling_energy: np.ndarray
+    upsilon_exit: np.ndarray
+    exit_through: np.ndarray
+    exit_xy: np.ndarray
+    exit_xyz: np.ndarray
+    ruling_xy: np.ndarray
+    ruling_xyz: np.ndarray
+    edge_xy: np.ndarray
+
+
+@dataclass(frozen=True)
+class Fields:
+    """Crease quantities on the output grid.
+
+    ``crease_xy`` is the flat crease f(s), ``crease_xyz`` the folded crease,
+    ``frame_xyz`` its Frenet frame (n, 3, 3) with rows T, n, b.
+    """
+
+    s: np.ndarray
+    tau: np.ndarray
+    gamma: np.ndarray
+    kappa_g: np.ndarray
+    kappa_n: np.ndarray
+    crease_xy: np.ndarray
+    crease_xyz: np.ndarray
+    frame_xyz: np.ndarray
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One fold state: coefficients, energies, and everything on the grid."""
+
+    tau_coeffs: np.ndarray
+    gamma_coeffs: np.ndarray
+    energy: Energy
+    fields: Fields
+    left: SideResult
+    right: SideResult
+
+    def side(self, name: str) -> SideResult:
+        return {"left": self.left, "right": self.right}[name]
+
+
+@dataclass(frozen=True)
+class OptimizerReport:
+    """How the optimizer ended; ``constraint_margin`` is min upsilon_exit reached."""
+
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    seconds: float
+    constraint_margin: float
+    margin_required: float = 0.0
+
+
+@dataclass(frozen=True)
+class Result:
+    """A solved fold, its planar-uniform baseline and the run's metadata."""
+
+    name: str
+    mode: str
+    s0: float
+    s1: float
+    K: float
+    gamma0: float
+    solution: Configuration
+    baseline: Configuration
+    optimizer: OptimizerReport
+    spec_yaml: str = ""
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def energy(self) -> Energy:
+        return self.solution.energy
+
+    @property
+    def reduction(self) -> float:
+        """``1 - total / baseline total`` (0 when the baseline energy is 0)."""
+        base = self.baseline.energy.total
+        return float(1.0 - self.energy.total / base) if base != 0 else 0.0
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.optimizer.success)
+
+    def summary(self, output: str = "") -> dict:
+        """The contract's JSON summary."""
+        return {
+            "name": self.name,
+            "output": output,
+            "mode": self.mode,
+            "energy": self.energy.as_dict(),
+            "baseline": {"energy": self.baseline.energy.as_dict()},
+            "reduction": self.reduction,
+            "optimizer": {
+                "success": bool(self.optimizer.success),
+                "message": self.optimizer.message,
+                "iterations": int(self.optimizer.iterations),
+                "evaluations": int(self.optimizer.evaluations),
+                "seconds": float(self.optimizer.seconds),
+            },
+            "upsilon_exit_min": float(self.optimizer.constraint_margin),
+        }

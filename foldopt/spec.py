@@ -1,0 +1,850 @@
+"""Spec files: YAML -> validated, frozen dataclasses, with ``--set`` overrides.
+
+A spec describes one curved-crease fold problem (see the "Spec (YAML)" section
+of the contract)::
+
+    name: quarter-circle          # optional, default: the file stem
+    crease: {kappa_g: 1, s: [0, pi/2]}
+    sheet: {width: 0.8}           # or {width_left: ..., width_right: ...}
+    material: {K: 50, gamma0: pi/2}
+    fold: {mode: natural, gamma: pi/2, tau: 0}
+    basis: {degree: 6, nodes: 64}
+    solver: {margin: 1.0e-3, maxiter: 300, ftol: 1.0e-12, grid_points: 401}
+
+Every problem is reported as a :class:`SpecError` whose ``key`` is the dotted
+path of the offending entry and whose message says what is wrong and what is
+expected. A YAML ``null`` (an empty entry) counts as "not given".
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from foldopt.expr import Expression, ExpressionError, compile_expression, evaluate_constant
+
+__all__ = [
+    "FOLD_MODES",
+    "SCHEMA",
+    "BasisSpec",
+    "CreaseSpec",
+    "FoldSpec",
+    "MaterialSpec",
+    "SheetSpec",
+    "SolverSpec",
+    "Spec",
+    "SpecError",
+    "apply_overrides",
+    "load_spec",
+    "parse_overrides",
+    "parse_spec",
+    "spec_from_yaml",
+]
+
+FOLD_MODES: tuple[str, ...] = ("natural", "uniform", "fixed")
+"""Accepted values of ``fold.mode``."""
+
+SCHEMA: dict[str, tuple[str, ...] | None] = {
+    "name": None,
+    "crease": ("kappa_g", "s"),
+    "sheet": ("width", "width_left", "width_right"),
+    "material": ("K", "gamma0"),
+    "fold": ("mode", "gamma", "tau"),
+    "basis": ("degree", "nodes"),
+    "solver": ("margin", "maxiter", "ftol", "grid_points"),
+}
+"""Known top-level keys; for a section, its known keys (``None``: a plain value)."""
+
+DEFAULT_DEGREE = 6
+DEFAULT_NODES = 64
+DEFAULT_MARGIN = 1e-3
+DEFAULT_MAXITER = 300
+DEFAULT_FTOL = 1e-12
+DEFAULT_GRID_POINTS = 401
+
+MAX_DEGREE = 100
+MAX_NODES = 10_000
+MAX_MAXITER = 1_000_000
+MAX_GRID_POINTS = 100_001
+CHECK_POINTS = 201
+"""Number of points in [s0, s1] on which kappa_g and the widths are checked."""
+
+_NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,99}", re.ASCII)
+
+
+class SpecError(ValueError):
+    """A spec (or override) that is malformed or invalid.
+
+    Parameters
+    ----------
+    key : str
+        Dotted path of the offending entry, e.g. ``"material.gamma0"``; ``""``
+        when the problem is not tied to one entry (unreadable file, ...).
+    problem : str
+        What is wrong and what is expected.
+
+    Attributes
+    ----------
+    key : str
+        Dotted path of the offending entry, or ``""``.
+    problem : str
+        The message without the key.
+    """
+
+    def __init__(self, key: str, problem: str) -> None:
+        super().__init__(f"{key}: {problem}" if key else problem)
+        self.key = key
+        self.problem = problem
+
+
+# --------------------------------------------------------------------------------------
+# Dataclasses
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CreaseSpec:
+    """The crease curve.
+
+    Attributes
+    ----------
+    kappa_g : Expression
+        Geodesic curvature as an expression in the arc length ``s``.
+    s0, s1 : float
+        Start and end arc length, ``s1 > s0``.
+    """
+
+    kappa_g: Expression
+    s0: float
+    s1: float
+
+
+@dataclass(frozen=True)
+class SheetSpec:
+    """The sheet on both sides of the crease.
+
+    Attributes
+    ----------
+    width_left, width_right : Expression
+        Width of the sheet on each side, expressions in ``s`` (positive on
+        ``[s0, s1]``).
+    """
+
+    width_left: Expression
+    width_right: Expression
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    """Material parameters.
+
+    Attributes
+    ----------
+    K : float
+        Nondimensional crease stiffness, ``>= 0``.
+    gamma0 : float
+        Preset (rest) fold angle, in ``(0, pi)``.
+    """
+
+    K: float
+    gamma0: float
+
+
+@dataclass(frozen=True)
+class FoldSpec:
+    """What to solve for, and the start (or given) fields.
+
+    Attributes
+    ----------
+    mode : str
+        One of ``"natural"``, ``"uniform"``, ``"fixed"``.
+    gamma, tau : tuple of float
+        Legendre coefficients (lowest degree first, in
+        ``t = 2 (s - s0)/(s1 - s0) - 1``) of the fold angle and the torsion;
+        always exactly ``basis.degree + 1`` of them.
+    """
+
+    mode: str
+    gamma: tuple[float, ...]
+    tau: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class BasisSpec:
+    """Discretization of the fields along the crease.
+
+    Attributes
+    ----------
+    degree : int
+        Legendre degree of ``tau`` and ``gamma``, ``>= 0``.
+    nodes : int
+        Number of Gauss-Legendre nodes along the crease, ``>= 8``.
+    """
+
+    degree: int = DEFAULT_DEGREE
+    nodes: int = DEFAULT_NODES
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """Optimizer settings.
+
+    Attributes
+    ----------
+    margin : float
+        Feasibility margin, ``>= 0``.
+    maxiter : int
+        Maximum number of optimizer iterations, ``>= 1``.
+    ftol : float
+        Optimizer tolerance on the objective, ``> 0``.
+    grid_points : int
+        Number of points of the output grid along the crease, ``>= 3``.
+    """
+
+    margin: float = DEFAULT_MARGIN
+    maxiter: int = DEFAULT_MAXITER
+    ftol: float = DEFAULT_FTOL
+    grid_points: int = DEFAULT_GRID_POINTS
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A complete, validated problem description.
+
+    Attributes
+    ----------
+    name : str
+        Label, also the output file name ``runs/<name>.h5``.
+    crease : CreaseSpec
+    sheet : SheetSpec
+    material : MaterialSpec
+    fold : FoldSpec
+    basis : BasisSpec
+    solver : SolverSpec
+    """
+
+    name: str
+    crease: CreaseSpec
+    sheet: SheetSpec
+    material: MaterialSpec
+    fold: FoldSpec
+    basis: BasisSpec
+    solver: SolverSpec
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved spec as plain data (all sections, defaults filled in).
+
+        Returns
+        -------
+        dict
+            Mapping in the YAML layout; expressions appear as their text (or as
+            a number when the text is a plain number).
+        """
+        sheet: dict[str, Any]
+        if self.sheet.width_left == self.sheet.width_right:
+            sheet = {"width": _expression_out(self.sheet.width_left)}
+        else:
+            sheet = {
+                "width_left": _expression_out(self.sheet.width_left),
+                "width_right": _expression_out(self.sheet.width_right),
+            }
+        return {
+            "name": self.name,
+            "crease": {
+                "kappa_g": _expression_out(self.crease.kappa_g),
+                "s": [float(self.crease.s0), float(self.crease.s1)],
+            },
+            "sheet": sheet,
+            "material": {"K": float(self.material.K), "gamma0": float(self.material.gamma0)},
+            "fold": {
+                "mode": self.fold.mode,
+                "gamma": [float(c) for c in self.fold.gamma],
+                "tau": [float(c) for c in self.fold.tau],
+            },
+            "basis": {"degree": int(self.basis.degree), "nodes": int(self.basis.nodes)},
+            "solver": {
+                "margin": float(self.solver.margin),
+                "maxiter": int(self.solver.maxiter),
+                "ftol": float(self.solver.ftol),
+                "grid_points": int(self.solver.grid_points),
+            },
+        }
+
+    def to_yaml(self) -> str:
+        """The resolved spec as YAML text; loading it again gives an equal Spec.
+
+        Returns
+        -------
+        str
+            YAML document.
+        """
+        return yaml.safe_dump(
+            self.to_dict(), sort_keys=False, default_flow_style=None, allow_unicode=True
+        )
+
+
+def _expression_out(expression: Expression) -> str | int | float:
+    """An expression's text, as a number if the text is exactly that number's str()."""
+    text = expression.text
+    for kind in (int, float):
+        try:
+            number = kind(text)
+        except ValueError:
+            continue
+        if str(number) == text and math.isfinite(number):
+            return number
+    return text
+
+
+# --------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------
+
+
+def _describe(value: Any) -> str:
+    """Short description of a YAML value for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, str):
+        text = value if len(value) <= 40 else value[:37] + "..."
+        return f"string {text!r}"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return type(value).__name__
+
+
+def _suggest(key: Any, known: Sequence[str]) -> str:
+    word = str(key)
+    lowered = {k.lower(): k for k in known}
+    if word.lower() in lowered:
+        return f"unknown key; did you mean {lowered[word.lower()]!r}?"
+    close = difflib.get_close_matches(word.lower(), list(lowered), n=1, cutoff=0.6)
+    if close:
+        return f"unknown key; did you mean {lowered[close[0]]!r}?"
+    return f"unknown key; expected one of: {', '.join(known)}"
+
+
+def _join(prefix: str, key: Any) -> str:
+    return f"{prefix}.{key}" if prefix else str(key)
+
+
+def _check_keys(mapping: Mapping, known: Sequence[str], prefix: str) -> None:
+    for key in mapping:
+        if not isinstance(key, str) or key not in known:
+            raise SpecError(_join(prefix, key), _suggest(key, known))
+
+
+def _section(mapping: Mapping, name: str) -> dict:
+    value = mapping.get(name)
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise SpecError(name, f"must be a mapping of keys to values, got {_describe(value)}")
+    return dict(value)
+
+
+def _number(value: Any, key: str) -> float:
+    """A finite number, or a constant expression such as ``"pi/2"``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise SpecError(key, f"must be a number or a constant expression, got {_describe(value)}")
+    if isinstance(value, str):
+        try:
+            return evaluate_constant(value)
+        except ExpressionError as error:
+            raise SpecError(key, str(error)) from error
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise SpecError(key, f"must be a finite number, got {value!r}")
+    return number
+
+
+def _integer(value: Any, key: str, minimum: int, maximum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SpecError(key, f"must be an integer >= {minimum}, got {_describe(value)}")
+    if value < minimum:
+        raise SpecError(key, f"must be an integer >= {minimum}, got {value}")
+    if value > maximum:
+        raise SpecError(key, f"must be an integer <= {maximum}, got {value}")
+    return value
+
+
+def _expression(value: Any, key: str) -> Expression:
+    """An expression in ``s`` (a number or a string)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise SpecError(key, f"must be a number or an expression in s, got {_describe(value)}")
+    try:
+        return compile_expression(value, variables=("s",))
+    except ExpressionError as error:
+        raise SpecError(key, str(error)) from error
+
+
+def _show(value: float) -> str:
+    return f"{value:.6g}"
+
+
+def _check_on_crease(
+    expression: Expression, key: str, grid: list[float], *, positive: bool
+) -> None:
+    """Check an expression is finite (and positive, if asked) on the crease."""
+    values = expression(grid).tolist()
+    for s, value in zip(grid, values, strict=True):
+        if not math.isfinite(value):
+            raise SpecError(
+                key, f"{expression.text!r} is not finite at s = {_show(s)} (value {value})"
+            )
+        if positive and value <= 0:
+            if expression.is_constant:
+                raise SpecError(key, f"must be > 0, got {_show(value)}")
+            raise SpecError(
+                key,
+                f"must be > 0 on [s0, s1] = [{_show(grid[0])}, {_show(grid[-1])}], "
+                f"got {_show(value)} at s = {_show(s)}",
+            )
+
+
+def _coefficients(value: Any, key: str, degree: int, default: float) -> tuple[float, ...]:
+    count = degree + 1
+    if value is None:
+        coefficients = [default]
+    elif isinstance(value, (list, tuple)):
+        if not value:
+            raise SpecError(key, "must be a number or a non-empty list of coefficients, got []")
+        coefficients = [_number(item, f"{key}[{i}]") for i, item in enumerate(value)]
+    else:
+        coefficients = [_number(value, key)]
+    if len(coefficients) > count:
+        raise SpecError(
+            key,
+            f"has {len(coefficients)} coefficients but basis.degree = {degree} "
+            f"allows at most {count}",
+        )
+    return tuple(coefficients) + (0.0,) * (count - len(coefficients))
+
+
+def _sanitize_name(name: str) -> str:
+    cleaned = re.sub(r"[^A-Za-z0-9._-]", "_", str(name), flags=re.ASCII).lstrip(".-")[:100]
+    return cleaned or "foldopt"
+
+
+# --------------------------------------------------------------------------------------
+# Parsing
+# --------------------------------------------------------------------------------------
+
+
+def _parse_name(mapping: Mapping, default_name: str) -> str:
+    name = mapping.get("name")
+    if name is None:
+        return _sanitize_name(default_name)
+    if not isinstance(name, str):
+        raise SpecError("name", f"must be a string, got {_describe(name)}")
+    if not _NAME_PATTERN.fullmatch(name):
+        raise SpecError(
+            "name",
+            f"must be 1 to 100 letters, digits, '-', '_' or '.', not starting with '.' "
+            f"or '-' (it names the output file runs/<name>.h5), got {name!r}",
+        )
+    return name
+
+
+def _parse_crease(section: Mapping) -> CreaseSpec:
+    if section.get("kappa_g") is None:
+        raise SpecError("crease.kappa_g", "required: the geodesic curvature, an expression in s")
+    kappa_g = _expression(section["kappa_g"], "crease.kappa_g")
+    bounds = section.get("s")
+    if bounds is None:
+        raise SpecError("crease.s", "required: a list [s0, s1] of start and end arc length")
+    if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
+        raise SpecError(
+            "crease.s", f"must be a list [s0, s1] of two numbers, got {_describe(bounds)}"
+        )
+    s0 = _number(bounds[0], "crease.s")
+    s1 = _number(bounds[1], "crease.s")
+    if not s1 > s0:
+        raise SpecError(
+            "crease.s", f"the end must be greater than the start, got [{_show(s0)}, {_show(s1)}]"
+        )
+    return CreaseSpec(kappa_g=kappa_g, s0=s0, s1=s1)
+
+
+def _parse_sheet(section: Mapping) -> SheetSpec:
+    width = section.get("width")
+    left = section.get("width_left")
+    right = section.get("width_right")
+    if width is not None:
+        if left is not None or right is not None:
+            side = "width_left" if left is not None else "width_right"
+            raise SpecError(
+                "sheet.width",
+                f"give either width (both sides) or width_left and width_right, not both "
+                f"width and {side}",
+            )
+        expression = _expression(width, "sheet.width")
+        return SheetSpec(width_left=expression, width_right=expression)
+    if left is None and right is None:
+        raise SpecError(
+            "sheet.width",
+            "required: the sheet width (an expression in s), or width_left and width_right",
+        )
+    if left is None:
+        raise SpecError("sheet.width_left", "required when sheet.width_right is given")
+    if right is None:
+        raise SpecError("sheet.width_right", "required when sheet.width_left is given")
+    return SheetSpec(
+        width_left=_expression(left, "sheet.width_left"),
+        width_right=_expression(right, "sheet.width_right"),
+    )
+
+
+def _parse_material(section: Mapping) -> MaterialSpec:
+    if section.get("K") is None:
+        raise SpecError("material.K", "required: the nondimensional crease stiffness, >= 0")
+    stiffness = _number(section["K"], "material.K")
+    if not stiffness >= 0:
+        raise SpecError("material.K", f"must be >= 0, got {_show(stiffness)}")
+    if section.get("gamma0") is None:
+        raise SpecError("material.gamma0", "required: the preset fold angle, in (0, pi)")
+    gamma0 = _number(section["gamma0"], "material.gamma0")
+    if not 0 < gamma0 < math.pi:
+        raise SpecError("material.gamma0", f"must be in (0, pi), got {_show(gamma0)}")
+    return MaterialSpec(K=stiffness, gamma0=gamma0)
+
+
+def _parse_basis(section: Mapping) -> BasisSpec:
+    degree = section.get("degree")
+    nodes = section.get("nodes")
+    return BasisSpec(
+        degree=DEFAULT_DEGREE
+        if degree is None
+        else _integer(degree, "basis.degree", 0, MAX_DEGREE),
+        nodes=DEFAULT_NODES if nodes is None else _integer(nodes, "basis.nodes", 8, MAX_NODES),
+    )
+
+
+def _parse_fold(section: Mapping, degree: int, gamma0: float) -> FoldSpec:
+    mode = section.get("mode")
+    if mode is None:
+        mode = "natural"
+    if not isinstance(mode, str) or mode not in FOLD_MODES:
+        hint = ""
+        if isinstance(mode, str):
+            close = difflib.get_close_matches(mode.lower(), FOLD_MODES, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise SpecError(
+            "fold.mode", f"must be one of {', '.join(FOLD_MODES)}, got {_describe(mode)}{hint}"
+        )
+    gamma = _coefficients(section.get("gamma"), "fold.gamma", degree, gamma0)
+    tau = _coefficients(section.get("tau"), "fold.tau", degree, 0.0)
+    return FoldSpec(mode=mode, gamma=gamma, tau=tau)
+
+
+def _parse_solver(section: Mapping) -> SolverSpec:
+    margin = section.get("margin")
+    maxiter = section.get("maxiter")
+    ftol = section.get("ftol")
+    grid_points = section.get("grid_points")
+    margin_value = DEFAULT_MARGIN if margin is None else _number(margin, "solver.margin")
+    if not margin_value >= 0:
+        raise SpecError("solver.margin", f"must be >= 0, got {_show(margin_value)}")
+    ftol_value = DEFAULT_FTOL if ftol is None else _number(ftol, "solver.ftol")
+    if not ftol_value > 0:
+        raise SpecError("solver.ftol", f"must be > 0, got {_show(ftol_value)}")
+    return SolverSpec(
+        margin=margin_value,
+        maxiter=(
+            DEFAULT_MAXITER
+            if maxiter is None
+            else _integer(maxiter, "solver.maxiter", 1, MAX_MAXITER)
+        ),
+        ftol=ftol_value,
+        grid_points=(
+            DEFAULT_GRID_POINTS
+            if grid_points is None
+            else _integer(grid_points, "solver.grid_points", 3, MAX_GRID_POINTS)
+        ),
+    )
+
+
+def parse_spec(mapping: Mapping, *, default_name: str = "foldopt") -> Spec:
+    """Validate a spec mapping (as loaded from YAML) and resolve it.
+
+    Parameters
+    ----------
+    mapping : Mapping
+        The spec as plain data.
+    default_name : str, optional
+        Name used when the spec has no ``name`` (made file-name safe).
+
+    Returns
+    -------
+    Spec
+        The validated spec with all defaults filled in.
+
+    Raises
+    ------
+    SpecError
+        On the first problem found, naming its key.
+    """
+    if not isinstance(mapping, Mapping):
+        raise SpecError(
+            "", f"the spec must be a YAML mapping of sections, got {_describe(mapping)}"
+        )
+    _check_keys(mapping, list(SCHEMA), "")
+    sections: dict[str, dict] = {}
+    for name, keys in SCHEMA.items():
+        if keys is None:
+            continue
+        sections[name] = _section(mapping, name)
+        _check_keys(sections[name], keys, name)
+
+    spec_name = _parse_name(mapping, default_name)
+    crease = _parse_crease(sections["crease"])
+    sheet = _parse_sheet(sections["sheet"])
+    material = _parse_material(sections["material"])
+    basis = _parse_basis(sections["basis"])
+    fold = _parse_fold(sections["fold"], basis.degree, material.gamma0)
+    solver = _parse_solver(sections["solver"])
+
+    step = (crease.s1 - crease.s0) / (CHECK_POINTS - 1)
+    grid = [crease.s0 + i * step for i in range(CHECK_POINTS - 1)] + [crease.s1]
+    _check_on_crease(crease.kappa_g, "crease.kappa_g", grid, positive=False)
+    if sheet.width_left == sheet.width_right and "width" in sections["sheet"]:
+        _check_on_crease(sheet.width_left, "sheet.width", grid, positive=True)
+    else:
+        _check_on_crease(sheet.width_left, "sheet.width_left", grid, positive=True)
+        _check_on_crease(sheet.width_right, "sheet.width_right", grid, positive=True)
+
+    return Spec(
+        name=spec_name,
+        crease=crease,
+        sheet=sheet,
+        material=material,
+        fold=fold,
+        basis=basis,
+        solver=solver,
+    )
+
+
+# --------------------------------------------------------------------------------------
+# YAML and overrides
+# --------------------------------------------------------------------------------------
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """Safe loader that refuses duplicate keys in a mapping."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(
+                    key_node, yaml.ScalarNode
+                ):
+                    continue
+                key = self.construct_object(key_node)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping",
+                        node.start_mark,
+                        f"found duplicate key {key!r}",
+                        key_node.start_mark,
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _yaml_load(text: str, where: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        problem = getattr(error, "problem", None) or str(error)
+        position = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise SpecError("", f"{where}: YAML syntax error{position}: {problem}") from None
+
+
+def parse_overrides(items: Sequence[str]) -> list[tuple[str, Any]]:
+    """Parse ``KEY=VALUE`` override strings, the value as YAML.
+
+    Parameters
+    ----------
+    items : sequence of str
+        E.g. ``["material.K=10", "crease.s=[0, pi/2]"]``.
+
+    Returns
+    -------
+    list of (str, object)
+        Dotted key and parsed value, e.g. ``[("material.K", 10)]``.
+
+    Raises
+    ------
+    SpecError
+        If an item is not ``KEY=VALUE`` or its value is not valid YAML.
+    """
+    overrides: list[tuple[str, Any]] = []
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise SpecError("", f"override {item!r}: expected KEY=VALUE, e.g. material.K=10")
+        key, _, text = item.partition("=")
+        key = key.strip()
+        if not key or any(not part for part in key.split(".")):
+            raise SpecError("", f"override {item!r}: expected KEY=VALUE, e.g. material.K=10")
+        if not text.strip():
+            raise SpecError(key, f"override {item!r} has an empty value")
+        value = _yaml_load(text, f"override {item!r}")
+        overrides.append((key, value))
+    return overrides
+
+
+def apply_overrides(mapping: Mapping | None, overrides: Sequence) -> dict:
+    """Set values by dotted path, returning a new mapping.
+
+    Intermediate sections are created as needed. Setting ``sheet.width``
+    replaces ``width_left``/``width_right``; setting one side of a sheet given
+    by ``width`` keeps ``width`` for the other side.
+
+    Parameters
+    ----------
+    mapping : Mapping or None
+        The spec as loaded from YAML (not modified).
+    overrides : sequence
+        ``(key, value)`` pairs as from :func:`parse_overrides` (``KEY=VALUE``
+        strings are parsed first).
+
+    Returns
+    -------
+    dict
+        A new mapping with the overrides applied.
+
+    Raises
+    ------
+    SpecError
+        For an unknown path (with the nearest known key suggested).
+    """
+    if mapping is None:
+        mapping = {}
+    if not isinstance(mapping, Mapping):
+        raise SpecError(
+            "", f"the spec must be a YAML mapping of sections, got {_describe(mapping)}"
+        )
+    result = copy.deepcopy(dict(mapping))
+    pairs = [
+        parse_overrides([item])[0] if isinstance(item, str) else tuple(item) for item in overrides
+    ]
+    for path, value in pairs:
+        parts = str(path).split(".")
+        top = parts[0]
+        if top not in SCHEMA:
+            raise SpecError(top, _suggest(top, list(SCHEMA)))
+        keys = SCHEMA[top]
+        if len(parts) == 1:
+            result[top] = copy.deepcopy(value)
+            continue
+        if keys is None or len(parts) > 2:
+            where = top if keys is None else f"{top}.{parts[1]}"
+            raise SpecError(str(path), f"unknown key; {where!r} is a value, not a section")
+        leaf = parts[1]
+        if leaf not in keys:
+            raise SpecError(str(path), _suggest(leaf, keys))
+        section = result.get(top)
+        if section is None:
+            section = {}
+        elif not isinstance(section, Mapping):
+            raise SpecError(top, f"must be a mapping of keys to values, got {_describe(section)}")
+        section = dict(section)
+        if top == "sheet":
+            if leaf == "width":
+                section.pop("width_left", None)
+                section.pop("width_right", None)
+            elif section.get("width") is not None:
+                both = section.pop("width")
+                section.setdefault("width_left", both)
+                section.setdefault("width_right", both)
+        section[leaf] = copy.deepcopy(value)
+        result[top] = section
+    return result
+
+
+def spec_from_yaml(
+    text: str,
+    overrides: Sequence[str] = (),
+    *,
+    default_name: str = "foldopt",
+    source: str = "<spec>",
+) -> Spec:
+    """Parse spec YAML text (e.g. the ``spec_yaml`` attribute of a result file).
+
+    Parameters
+    ----------
+    text : str
+        YAML text.
+    overrides : sequence of str, optional
+        ``KEY=VALUE`` overrides applied before validation.
+    default_name : str, optional
+        Name used when the spec has no ``name``.
+    source : str, optional
+        Where the text came from, for messages.
+
+    Returns
+    -------
+    Spec
+        The validated spec.
+    """
+    parsed = parse_overrides(list(overrides))
+    data = _yaml_load(text, source)
+    if data is None:
+        raise SpecError(
+            "", f"{source}: the spec is empty; expected a mapping with crease, sheet, material"
+        )
+    if not isinstance(data, Mapping):
+        raise SpecError(
+            "", f"{source}: the spec must be a YAML mapping of sections, got {_describe(data)}"
+        )
+    return parse_spec(apply_overrides(data, parsed), default_name=default_name)
+
+
+def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> Spec:
+    """Read, override and validate a spec file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML spec file; its stem is the default name.
+    overrides : sequence of str, optional
+        ``KEY=VALUE`` overrides (``--set``), values parsed as YAML.
+
+    Returns
+    -------
+    Spec
+        The validated spec.
+
+    Raises
+    ------
+    SpecError
+        If the file cannot be read, is not valid YAML, or the spec is invalid.
+    """
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise SpecError("", f"cannot read spec file '{file}': {reason}") from None
+    except UnicodeDecodeError:
+        raise SpecError("", f"cannot read spec file '{file}': not UTF-8 text") from None
+    return spec_from_yaml(text, overrides, default_name=file.stem, source=str(file))

@@ -1,0 +1,213 @@
+"""HDF5 result files: atomic write, checked read.
+
+Layout (``docs/result-format.md``; the names are part of foldopt's contract):
+
+- root attributes ``format = "foldopt-result"``, ``format_version``,
+  ``foldopt_version``, ``created``, ``spec_yaml``, ``name``, ``mode``, ...
+- ``/energy`` and ``/baseline/energy`` attributes: the four energies.
+- ``/solution``: ``tau_coeffs``, ``gamma_coeffs``.
+- ``/fields``: ``s``, ``tau``, ``gamma``, ``kappa_g``, ``kappa_n`` (+ geometry).
+- ``/left``, ``/right``: ``beta``, ``v0``, ``v_exit``, ``kappa_p``,
+  ``ruling_energy``, ``upsilon_exit`` (+ geometry).
+- ``/optimizer`` attributes: ``success``, ``message``, ``iterations``,
+  ``evaluations``, ``seconds``, ``constraint_margin``, ``margin_required``.
+- ``/baseline`` repeats ``/solution``, ``/fields``, ``/left``, ``/right`` for
+  the planar-uniform fold.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from foldopt import __version__
+from foldopt.result import (
+    Configuration,
+    Energy,
+    Fields,
+    OptimizerReport,
+    Result,
+    SideResult,
+)
+
+FORMAT = "foldopt-result"
+FORMAT_VERSION = 1
+
+_FIELD_NAMES = ("s", "tau", "gamma", "kappa_g", "kappa_n", "crease_xy", "crease_xyz", "frame_xyz")
+_SIDE_ARRAYS = (
+    "beta",
+    "v0",
+    "v_exit",
+    "kappa_p",
+    "ruling_energy",
+    "upsilon_exit",
+    "exit_through",
+    "exit_xy",
+    "exit_xyz",
+    "ruling_xy",
+    "ruling_xyz",
+    "edge_xy",
+)
+
+
+class ResultFileError(ValueError):
+    """A file that is not a readable foldopt result of this format version."""
+
+
+def _write_energy(group: h5py.Group, energy: Energy) -> None:
+    for key, value in energy.as_dict().items():
+        group.attrs[key] = value
+
+
+def _write_configuration(group: h5py.Group, config: Configuration) -> None:
+    _write_energy(group.create_group("energy"), config.energy)
+    sol = group.create_group("solution")
+    sol.create_dataset("tau_coeffs", data=config.tau_coeffs)
+    sol.create_dataset("gamma_coeffs", data=config.gamma_coeffs)
+    fields = group.create_group("fields")
+    for name in _FIELD_NAMES:
+        fields.create_dataset(name, data=getattr(config.fields, name))
+    for side_name in ("left", "right"):
+        side = config.side(side_name)
+        g = group.create_group(side_name)
+        g.attrs["sigma"] = side.sigma
+        for name in _SIDE_ARRAYS:
+            g.create_dataset(name, data=getattr(side, name))
+
+
+def write_result(result: Result, path: str | os.PathLike) -> Path:
+    """Write ``result`` to ``path`` atomically (temporary file, then rename).
+
+    The file is either whole or absent: on any failure the temporary file is
+    removed and the exception propagates.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["foldopt_version"] = __version__
+            f.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+            f.attrs["spec_yaml"] = result.spec_yaml
+            f.attrs["name"] = result.name
+            f.attrs["mode"] = result.mode
+            f.attrs["s0"] = result.s0
+            f.attrs["s1"] = result.s1
+            f.attrs["K"] = result.K
+            f.attrs["gamma0"] = result.gamma0
+            f.attrs["numpy_version"] = np.__version__
+            for key, value in result.metadata.items():
+                if key not in f.attrs:
+                    f.attrs[key] = value
+            _write_configuration(f, result.solution)
+            _write_configuration(f.create_group("baseline"), result.baseline)
+            opt = f.create_group("optimizer")
+            rep = result.optimizer
+            opt.attrs["success"] = bool(rep.success)
+            opt.attrs["message"] = str(rep.message)
+            opt.attrs["iterations"] = int(rep.iterations)
+            opt.attrs["evaluations"] = int(rep.evaluations)
+            opt.attrs["seconds"] = float(rep.seconds)
+            opt.attrs["constraint_margin"] = float(rep.constraint_margin)
+            opt.attrs["margin_required"] = float(rep.margin_required)
+            f.attrs["complete"] = True
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _str(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def _read_configuration(group: h5py.Group) -> Configuration:
+    e = group["energy"].attrs
+    energy = Energy(float(e["bending_left"]), float(e["bending_right"]), float(e["crease"]))
+    fields = Fields(**{name: group["fields"][name][()] for name in _FIELD_NAMES})
+    sides = {}
+    for side_name in ("left", "right"):
+        g = group[side_name]
+        sides[side_name] = SideResult(
+            sigma=int(g.attrs["sigma"]), **{name: g[name][()] for name in _SIDE_ARRAYS}
+        )
+    return Configuration(
+        tau_coeffs=group["solution"]["tau_coeffs"][()],
+        gamma_coeffs=group["solution"]["gamma_coeffs"][()],
+        energy=energy,
+        fields=fields,
+        left=sides["left"],
+        right=sides["right"],
+    )
+
+
+def read_result(path: str | os.PathLike) -> Result:
+    """Read a result file, refusing anything but ``foldopt-result`` v1.
+
+    Raises
+    ------
+    ResultFileError
+        The file is missing, not HDF5, not a foldopt result, of another
+        format version, or incomplete; the message says which.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ResultFileError(f"{path}: no such file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise ResultFileError(f"{path}: not an HDF5 file or truncated ({exc})") from None
+    with f:
+        fmt = _str(f.attrs.get("format", ""))
+        if fmt != FORMAT:
+            raise ResultFileError(
+                f"{path}: not a foldopt result (format attribute {fmt!r}, expected {FORMAT!r})"
+            )
+        version = f.attrs.get("format_version")
+        if version is None or int(version) != FORMAT_VERSION:
+            raise ResultFileError(
+                f"{path}: format_version {version} is not supported; this foldopt "
+                f"({__version__}) reads format_version {FORMAT_VERSION}"
+            )
+        try:
+            solution = _read_configuration(f)
+            baseline = _read_configuration(f["baseline"])
+            o = f["optimizer"].attrs
+            report = OptimizerReport(
+                success=bool(o["success"]),
+                message=_str(o["message"]),
+                iterations=int(o["iterations"]),
+                evaluations=int(o["evaluations"]),
+                seconds=float(o["seconds"]),
+                constraint_margin=float(o["constraint_margin"]),
+                margin_required=float(o["margin_required"]),
+            )
+            known = {"format", "format_version", "spec_yaml", "name", "mode"}
+            known |= {"s0", "s1", "K", "gamma0", "complete"}
+            metadata = {k: _str(v) for k, v in f.attrs.items() if k not in known}
+            return Result(
+                name=_str(f.attrs["name"]),
+                mode=_str(f.attrs["mode"]),
+                s0=float(f.attrs["s0"]),
+                s1=float(f.attrs["s1"]),
+                K=float(f.attrs["K"]),
+                gamma0=float(f.attrs["gamma0"]),
+                solution=solution,
+                baseline=baseline,
+                optimizer=report,
+                spec_yaml=_str(f.attrs["spec_yaml"]),
+                metadata=metadata,
+            )
+        except (KeyError, OSError, TypeError, ValueError) as exc:
+            raise ResultFileError(f"{path}: incomplete or damaged foldopt result ({exc})") from None
