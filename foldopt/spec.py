@@ -321,7 +321,8 @@ def _describe(value: Any) -> str:
     if isinstance(value, Mapping):
         return "a mapping"
     if isinstance(value, (list, tuple)):
-        return f"a list of {len(value)}"
+        text = repr(list(value))
+        return f"a list {text if len(text) <= 40 else text[:37] + '...'}"
     if isinstance(value, (int, float)):
         return repr(value)
     return type(value).__name__
@@ -397,6 +398,10 @@ def _expression(value: Any, key: str) -> Expression:
 
 def _show(value: float) -> str:
     return f"{value:.6g}"
+
+
+def _exact(value: float) -> str:
+    return f"{value:.10g}"
 
 
 def _check_on_crease(
@@ -517,12 +522,12 @@ def _parse_material(section: Mapping) -> MaterialSpec:
         raise SpecError("material.K", "required: the nondimensional crease stiffness, >= 0")
     stiffness = _number(section["K"], "material.K")
     if not stiffness >= 0:
-        raise SpecError("material.K", f"must be >= 0, got {_show(stiffness)}")
+        raise SpecError("material.K", f"must be >= 0, got {_exact(stiffness)}")
     if section.get("gamma0") is None:
         raise SpecError("material.gamma0", "required: the preset fold angle, in (0, pi)")
     gamma0 = _number(section["gamma0"], "material.gamma0")
     if not 0 < gamma0 < math.pi:
-        raise SpecError("material.gamma0", f"must be in (0, pi), got {_show(gamma0)}")
+        raise SpecError("material.gamma0", f"must be in (0, pi), got {_exact(gamma0)}")
     return MaterialSpec(K=stiffness, gamma0=gamma0)
 
 
@@ -561,10 +566,10 @@ def _parse_solver(section: Mapping) -> SolverSpec:
     grid_points = section.get("grid_points")
     margin_value = DEFAULT_MARGIN if margin is None else _number(margin, "solver.margin")
     if not margin_value >= 0:
-        raise SpecError("solver.margin", f"must be >= 0, got {_show(margin_value)}")
+        raise SpecError("solver.margin", f"must be >= 0, got {_exact(margin_value)}")
     ftol_value = DEFAULT_FTOL if ftol is None else _number(ftol, "solver.ftol")
     if not ftol_value > 0:
-        raise SpecError("solver.ftol", f"must be > 0, got {_show(ftol_value)}")
+        raise SpecError("solver.ftol", f"must be > 0, got {_exact(ftol_value)}")
     return SolverSpec(
         margin=margin_value,
         maxiter=(
@@ -707,7 +712,10 @@ def parse_overrides(items: Sequence[str]) -> list[tuple[str, Any]]:
             raise SpecError("", f"override {item!r}: expected KEY=VALUE, e.g. material.K=10")
         if not text.strip():
             raise SpecError(key, f"override {item!r} has an empty value")
-        value = _yaml_load(text, f"override {item!r}")
+        try:
+            value = _yaml_load(text, f"override {item!r}")
+        except SpecError as error:
+            raise SpecError(key, error.problem) from None
         overrides.append((key, value))
     return overrides
 
