@@ -7,7 +7,9 @@ coefficients (lowest degree first) to values and exact ``s``-derivatives.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.polynomial import legendre as L
@@ -32,17 +34,24 @@ class LegendreBasis:
         """``[V, V', V'', ...]``: values and ``s``-derivatives, each ``(len(s), size)``.
 
         ``V @ c`` is the series with coefficients ``c`` at ``s``; ``V' @ c``
-        its exact derivative in ``s``.
+        its exact derivative in ``s`` (``V`` times the differentiation matrix).
         """
-        t = self.t(np.atleast_1d(s))
+        V = L.legvander(self.t(np.atleast_1d(s)), self.degree)
         scale = 2.0 / (self.s1 - self.s0)
-        eye = np.eye(self.size)
-        out = []
-        for k in range(derivatives + 1):
-            columns = [L.legval(t, L.legder(eye[j], k)) if k else L.legval(t, eye[j])
-                       for j in range(self.size)]
-            out.append(np.stack(columns, axis=-1) * scale**k)
+        out = [V]
+        D = np.eye(self.size)
+        for k in range(1, derivatives + 1):
+            D = self._derivative_matrix @ D
+            out.append(V @ D * scale**k)
         return out
+
+    @cached_property
+    def _derivative_matrix(self) -> np.ndarray:
+        """``D`` with ``legder(c) == (D @ c)[:-1]`` (coefficient space, in ``t``)."""
+        D = np.zeros((self.size, self.size))
+        for j in range(1, self.size):
+            D[: j, j] = L.legder(np.eye(self.size)[j])[:j]
+        return D
 
     def evaluate(self, coeffs: np.ndarray, s: np.ndarray, *, derivative: int = 0) -> np.ndarray:
         """The series with ``coeffs`` (or its ``derivative``-th s-derivative) at ``s``."""
@@ -57,3 +66,24 @@ def gauss_legendre(s0: float, s1: float, nodes: int) -> tuple[np.ndarray, np.nda
     x, w = L.leggauss(nodes)
     half = 0.5 * (s1 - s0)
     return s0 + half * (x + 1.0), half * w
+
+
+def composite_gauss(
+    s0: float, s1: float, breaks: np.ndarray, nodes: int, *, per_panel: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre on the panels of ``[s0, s1]`` split at ``breaks``.
+
+    Each panel gets ``per_panel`` nodes, or (default) a share of ``nodes``
+    proportional to its length, at least 8: spectrally accurate for an
+    integrand that is smooth on each panel but has kinks at ``breaks``.
+    """
+    inner = np.asarray(breaks, dtype=float)
+    inner = np.unique(inner[(inner > s0) & (inner < s1)])
+    edges = np.concatenate([[s0], inner, [s1]])
+    s_all, w_all = [], []
+    for a, b in itertools.pairwise(edges):
+        n = per_panel or max(8, round(nodes * (b - a) / (s1 - s0)))
+        s, w = gauss_legendre(a, b, n)
+        s_all.append(s)
+        w_all.append(w)
+    return np.concatenate(s_all), np.concatenate(w_all)

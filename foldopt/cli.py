@@ -12,6 +12,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -79,14 +80,14 @@ def print_summary(result, output: str, console: Console = out) -> None:
 
 @app.command()
 def solve(
-    spec_path: Path = typer.Argument(..., metavar="SPEC", help="YAML crease spec."),
-    output: Path | None = typer.Option(
-        None, "-o", "--output", help="Result file (default runs/<name>.h5)."),
-    overrides: list[str] = typer.Option(
-        [], "--set", metavar="KEY=VALUE",
-        help="Override a spec key by dotted path, value as YAML (repeatable)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the JSON summary only."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
+    spec_path: Annotated[Path, typer.Argument(metavar="SPEC", help="YAML crease spec.")],
+    output: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="Result file (default runs/<name>.h5).")] = None,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE",
+        help="Override a spec key by dotted path, value as YAML (repeatable).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the JSON summary only.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
 ) -> None:
     """Solve a crease spec and write its HDF5 result."""
     from foldopt.crease import SheetError
@@ -96,7 +97,7 @@ def solve(
     from foldopt.store import write_result
 
     try:
-        spec = load_spec(spec_path, overrides)
+        spec = load_spec(spec_path, overrides or ())
     except SpecError as exc:
         raise _fail(f"{spec_path}: {exc}") from None
     path = output if output is not None else Path("runs") / f"{spec.name}.h5"
@@ -139,8 +140,8 @@ def solve(
 
 @app.command()
 def info(
-    result_path: Path = typer.Argument(..., metavar="RESULT", help="foldopt result (.h5)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the JSON summary only."),
+    result_path: Annotated[Path, typer.Argument(metavar="RESULT", help="foldopt result (.h5).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the JSON summary only.")] = False,
 ) -> None:
     """Print the summary of a result file."""
     from foldopt.store import ResultFileError, read_result
@@ -163,8 +164,8 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _main(
-    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                 help="Show the version and exit."),
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_version, is_eager=True, help="Show the version and exit.")] = False,
 ) -> None:
     """Predict the natural (lowest-energy) shape of a curved-crease fold."""
 

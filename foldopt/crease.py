@@ -36,8 +36,9 @@ class SheetError(ValueError):
 def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str) -> C.Chebyshev:
     """Adaptive Chebyshev interpolant of ``func`` on ``[s0, s1]``.
 
-    The degree doubles until the trailing coefficients fall below 1e-15 of
-    the largest (the usual chopping rule); non-smooth input stops at 8192.
+    The degree doubles until the trailing coefficients fall below 1e-13 of
+    the largest (interpolation round-off grows like degree * eps, so a
+    stricter rule never stops); non-smooth input stops at 8192.
     """
     degree = 16
     while True:
@@ -47,8 +48,8 @@ def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str) -> C.Cheb
             raise SheetError(f"{what} is not finite on [{s0:g}, {s1:g}]")
         scale = max(coef.max(), 1e-300)
         tail = coef[-max(4, degree // 8) :]
-        if tail.max() <= 1e-15 * scale or degree >= _MAX_DEGREE:
-            return series.trim(tol=1e-17 * scale) if coef.size > 1 else series
+        if tail.max() <= 1e-13 * scale or degree >= _MAX_DEGREE:
+            return series.trim(tol=1e-15 * scale)
         degree *= 2
 
 
@@ -116,6 +117,25 @@ class FlatCrease:
 
     def theta(self, s: np.ndarray) -> np.ndarray:
         return self.theta_series(np.asarray(s, dtype=float))
+
+    def inflections(self, *, samples: int = 4001) -> np.ndarray:
+        """Points of ``[s0, s1]`` where ``kappa_g`` changes sign or vanishes.
+
+        Sign changes on a fine grid, each refined by ``brentq`` on
+        ``kappa_g`` itself; a crease with ``kappa_g = 0`` everywhere has none
+        (it is straight, not inflected).
+        """
+        from scipy.optimize import brentq
+
+        s = np.linspace(self.s0, self.s1, samples)
+        k = np.broadcast_to(self.kappa_g(s), s.shape).astype(float)
+        if not np.any(k):
+            return np.empty(0)
+        roots = list(s[k == 0.0])
+        for i in np.flatnonzero(k[:-1] * k[1:] < 0):
+            roots.append(brentq(lambda x: float(self.kappa_g(np.array([x]))[0]), s[i],
+                                s[i + 1], xtol=1e-15, rtol=1e-15))
+        return np.unique(np.array(roots, dtype=float))
 
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``theta(s)`` and ``f(s)`` (shape ``s.shape + (2,)``) in one sweep."""

@@ -12,9 +12,14 @@ Bending of one side, with the inner integral over the ruling in closed form
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from foldopt.fields import SideFields
+from foldopt.basis import LegendreBasis, composite_gauss
+from foldopt.crease import SIGMA, Sheet
+from foldopt.domain import Exits, corner_breakpoints, ruling_exits
+from foldopt.fields import CreaseFields, SideFields, crease_fields, side_fields
 
 #: ``1 - v_exit / v0`` below which ``l`` is continued by its quadratic Taylor
 #: polynomial, so that infeasible trial points give large finite energies.
@@ -53,3 +58,122 @@ def ruling_energy(side: SideFields, v_exit: np.ndarray) -> np.ndarray:
 def crease_energy_density(gamma: np.ndarray, *, K: float, gamma0: float) -> np.ndarray:
     """``K/2 (cos(gamma/2) - cos(gamma0/2))^2`` [eq. 20]."""
     return 0.5 * K * (np.cos(0.5 * gamma) - np.cos(0.5 * gamma0)) ** 2
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything one point of coefficient space gives, at the nodes."""
+
+    tau_coeffs: np.ndarray
+    gamma_coeffs: np.ndarray
+    crease: CreaseFields
+    sides: dict[str, SideFields]
+    exits: dict[str, Exits]
+    upsilon_exit: dict[str, np.ndarray]
+    ruling_energy: dict[str, np.ndarray]
+    bending: dict[str, float]
+    crease_energy: float
+
+    @property
+    def total(self) -> float:
+        return self.bending["left"] + self.bending["right"] + self.crease_energy
+
+    @property
+    def min_upsilon(self) -> float:
+        return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
+
+
+class EnergyModel:
+    """The energy of a sheet as a function of the coefficients.
+
+    What does not change between evaluations (flat crease at the nodes,
+    basis matrices, quadrature weights) is computed once here.
+
+    Parameters
+    ----------
+    sheet : Sheet
+    degree : int
+        Legendre degree of ``tau`` and ``gamma``.
+    nodes : int
+        Gauss-Legendre nodes along the crease (composite: split at the
+        inflections of ``kappa_g``, and, per evaluation, where rulings start
+        leaving through an end; see :func:`foldopt.domain.corner_breakpoints`).
+    K, gamma0 : float
+        Crease stiffness and preset angle [eq. 20].
+    crease_energy : bool
+        Include ``E_C`` (natural, fixed) or not (uniform).
+    """
+
+    def __init__(
+        self,
+        sheet: Sheet,
+        *,
+        degree: int,
+        nodes: int,
+        K: float,
+        gamma0: float,
+        crease_energy: bool = True,
+    ) -> None:
+        crease = sheet.crease
+        self.sheet = sheet
+        self.basis = LegendreBasis(crease.s0, crease.s1, degree)
+        self.inflections = crease.inflections()
+        self.s, self.weights = composite_gauss(crease.s0, crease.s1, self.inflections, nodes)
+        self.matrices = self.basis.matrices(self.s)
+        self.panel_size = max(16, (nodes + 1) // 2)
+        self.kappa_g = np.broadcast_to(crease.kappa_g(self.s), self.s.shape).astype(float)
+        self.kappa_g_prime = np.broadcast_to(crease.kappa_g_prime(self.s), self.s.shape)
+        self.theta = crease.theta(self.s)
+        self.K = float(K)
+        self.gamma0 = float(gamma0)
+        self.crease_energy = bool(crease_energy)
+        self.evaluations = 0
+
+    def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> Evaluation:
+        """Fields, exits, upsilon and energies at the nodes."""
+        self.evaluations += 1
+        tau_coeffs = np.asarray(tau_coeffs, dtype=float)
+        gamma_coeffs = np.asarray(gamma_coeffs, dtype=float)
+        with np.errstate(all="ignore"):
+            cf = crease_fields(self.kappa_g, self.kappa_g_prime, self.matrices,
+                               tau_coeffs, gamma_coeffs)
+            sides, exits, ups, dens, bend = {}, {}, {}, {}, {}
+            for name, sigma in SIGMA.items():
+                sf = side_fields(cf, sigma)
+                ex = ruling_exits(self.sheet, name, self.s, sf.beta, theta=self.theta)
+                sides[name], exits[name] = sf, ex
+                ups[name] = upsilon_exit(sf, ex.v_exit)
+                dens[name] = ruling_energy(sf, ex.v_exit)
+                bend[name] = self._bending(name, sf, ex, dens[name], tau_coeffs, gamma_coeffs)
+            ec = 0.0
+            if self.crease_energy:
+                ec = float(self.weights @ crease_energy_density(cf.gamma, K=self.K,
+                                                                gamma0=self.gamma0))
+        return Evaluation(tau_coeffs, gamma_coeffs, cf, sides, exits, ups, dens, bend, ec)
+
+
+    def crease_fields_at(self, s: np.ndarray, tau_coeffs: np.ndarray,
+                         gamma_coeffs: np.ndarray) -> CreaseFields:
+        """Crease fields at any points (basis matrices built on the fly)."""
+        crease = self.sheet.crease
+        k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
+        kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
+        return crease_fields(k, kp, self.basis.matrices(s), tau_coeffs, gamma_coeffs)
+
+    def _bending(self, name: str, sf: SideFields, ex: Exits, density: np.ndarray,
+                 tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> float:
+        """E_B of one side [eq. 19], split where rulings start leaving by an end."""
+        sigma = SIGMA[name]
+
+        def beta_at(x: np.ndarray) -> np.ndarray:
+            return side_fields(self.crease_fields_at(x, tau_coeffs, gamma_coeffs), sigma).beta
+
+        breaks = corner_breakpoints(self.sheet, name, self.s, ex.through, beta_at)
+        if breaks.size == 0:
+            return float(self.weights @ density)
+        crease = self.sheet.crease
+        s, w = composite_gauss(crease.s0, crease.s1, np.concatenate([breaks, self.inflections]),
+                               0, per_panel=self.panel_size)
+        sf_p = side_fields(self.crease_fields_at(s, tau_coeffs, gamma_coeffs), sigma)
+        ex_p = ruling_exits(self.sheet, name, s, sf_p.beta)
+        return float(w @ ruling_energy(sf_p, ex_p.v_exit))

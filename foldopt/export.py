@@ -23,7 +23,9 @@ it lies in the tangent plane along that extreme ruling.
 from __future__ import annotations
 
 import json
+import math
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -84,16 +86,26 @@ def _exit_parameters(fields, side: SideResult) -> np.ndarray:
         j = np.argmin(dist, axis=1)
         frac = (j + t[np.arange(len(j)), j]) / max(n_edge - 1, 1)
         p[along] = 1.0 + frac
-    # Rulings do not cross inside the sheet, so p is monotone in s; remove
-    # round-off only.
-    drop = np.maximum.accumulate(p) - p
-    if np.any(drop > 1e-6):
-        i = int(np.argmax(drop))
-        raise ValueError(
-            f"ruling exits are not monotone along the boundary (ruling {i}): "
-            "the rulings cross inside the sheet"
-        )
-    return np.maximum.accumulate(p)
+    return p
+
+
+class CrossingRulingsWarning(UserWarning):
+    """Some rulings of a result cross inside the flat sheet and were left out."""
+
+
+def _non_crossing(selected: np.ndarray, p: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """The selected rulings that cross no earlier kept one.
+
+    Two rulings (chords of the flat sheet from the crease to the boundary)
+    cross exactly when their order along the crease differs from the order of
+    their exits along the boundary, so the kept ones have non-decreasing ``p``.
+    """
+    keep, last = [], -np.inf
+    for i in selected:
+        if p[i] >= last - tol:
+            keep.append(i)
+            last = max(last, p[i])
+    return np.array(keep, dtype=int)
 
 
 @dataclass(frozen=True)
@@ -127,7 +139,9 @@ def _scale(config: Configuration) -> float:
     return float(np.ptp(pts, axis=0).max()) or 1.0
 
 
-def _side_layout(config: Configuration, side: SideResult, selected: np.ndarray) -> _SideLayout:
+def _side_layout(
+    config: Configuration, side: SideResult, selected: np.ndarray, *, name: str = ""
+) -> _SideLayout:
     """Cut one side's flat sheet along the selected rulings.
 
     Returns the polygons between consecutive selected rulings (and the two
@@ -138,6 +152,20 @@ def _side_layout(config: Configuration, side: SideResult, selected: np.ndarray) 
     n = len(f.s)
     tol = 1e-9 * _scale(config)
     p_exit = _exit_parameters(f, side)
+    kept = _non_crossing(np.asarray(selected), p_exit)
+    if len(kept) < len(selected):
+        dropped = np.setdiff1d(selected, kept)
+        where = ", ".join(f"{f.s[i]:.4g}" for i in dropped[:8])
+        more = " ..." if len(dropped) > 8 else ""
+        warnings.warn(
+            CrossingRulingsWarning(
+                f"{len(dropped)} {name + ' ' if name else ''}ruling(s) cross other rulings "
+                f"inside the flat sheet and were left out (at s = {where}{more}); "
+                "the ruling field is not valid there"
+            ),
+            stacklevel=3,
+        )
+    selected = kept
     edge_p = 1.0 + np.arange(len(side.edge_xy)) / max(len(side.edge_xy) - 1, 1)
 
     # Cut lines: the start end segment (p = 0 at crease[0]), the selected
@@ -160,33 +188,37 @@ def _side_layout(config: Configuration, side: SideResult, selected: np.ndarray) 
     def usable(poly):
         return poly if len(poly) >= 3 and abs(_area(poly)) > tol**2 else np.empty((0, 2))
 
+    empty = np.empty((0, 2))
     return _SideLayout(
-        polygons=polygons, planar_start=usable(polygons[0]), planar_end=usable(polygons[-1])
+        polygons=polygons,
+        planar_start=usable(polygons[0]) if selected[0] == 0 else empty,
+        planar_end=usable(polygons[-1]) if selected[-1] == n - 1 else empty,
     )
-
-
-def _flat_tangent(crease_xy: np.ndarray, s: np.ndarray, i: int) -> np.ndarray:
-    t = np.gradient(crease_xy, s, axis=0)[i]
-    return t / np.linalg.norm(t)
 
 
 def _planar_map(config: Configuration, side: SideResult, i: int):
     """Isometry of the flat plane onto the folded tangent plane along ruling ``i``.
 
-    The tangent plane along a ruling is spanned by the crease tangent and the
-    ruling (the same angle ``beta`` apart flat and folded), so writing a flat
-    point as ``crease + a T + b d`` and mapping it to the same combination of
-    the folded vectors is an isometry.
+    The tangent plane along a ruling is spanned by the ruling and the crease
+    tangent. Orthonormal frames (ruling, the tangent's part normal to it)
+    flat and folded make the map exactly rigid; the flat tangent is the
+    ruling turned back by ``beta``.
     """
     f = config.fields
-    basis2 = np.stack([_flat_tangent(f.crease_xy, f.s, i), side.ruling_xy[i]], axis=1)
-    basis3 = np.stack([f.frame_xyz[i, 0], side.ruling_xyz[i]], axis=1)
-    inv = np.linalg.inv(basis2)
+    d2, d3 = side.ruling_xy[i], side.ruling_xyz[i]
+    ang = -side.sigma * side.beta[i]
+    ca, sa = math.cos(ang), math.sin(ang)
+    t2 = np.array([ca * d2[0] - sa * d2[1], sa * d2[0] + ca * d2[1]])
+    t3 = f.frame_xyz[i, 0]
+    e2 = t2 - (t2 @ d2) * d2
+    e3 = t3 - (t3 @ d3) * d3
+    basis2 = np.stack([d2, e2 / np.linalg.norm(e2)])
+    basis3 = np.stack([d3, e3 / np.linalg.norm(e3)])
     c2, c3 = f.crease_xy[i], f.crease_xyz[i]
 
     def to3(xy: np.ndarray) -> np.ndarray:
-        coef = (np.asarray(xy) - c2) @ inv.T
-        return c3 + coef @ basis3.T
+        coef = (np.asarray(xy) - c2) @ basis2.T
+        return c3 + coef @ basis3
 
     return to3
 
@@ -480,9 +512,7 @@ def write_pattern_svg(
             if side.v_exit[i] <= tol:
                 continue
             seg = np.stack([f.crease_xy[i], side.exit_xy[i]])
-            ET.SubElement(
-                g, f"{{{SVG_NS}}}path", {"id": f"ruling-{name}-{i}", "d": d_poly(seg)}
-            )
+            ET.SubElement(g, f"{{{SVG_NS}}}path", {"id": f"ruling-{name}-{i}", "d": d_poly(seg)})
     tree = ET.ElementTree(svg)
     ET.indent(tree)
     tree.write(path, encoding="utf-8", xml_declaration=True)
@@ -510,7 +540,7 @@ def fold_data(result: Result, *, rulings: int | None = HINGE_RULINGS) -> dict:
 
     polys = []
     for name in SIDES:
-        polys += _side_layout(config, config.side(name), sel).polygons
+        polys += _side_layout(config, config.side(name), sel, name=name).polygons
     polys = [p for p in polys if len(p) >= 3 and abs(_area(p)) > tol**2]
 
     # Shared vertex list: merge points that coincide (to tol).

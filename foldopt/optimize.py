@@ -7,7 +7,11 @@ Modes [Badger 2019 Secs. 4.1-4.2; contract]:
 - ``fixed``: no optimization, the energy of the given fields.
 
 Constraints: ``upsilon_exit >= margin`` on every ruling of both sides
-[eq. 22] and ``0 < gamma < pi`` at every node. SLSQP, with the objective and
+[eq. 22] and ``0 < gamma < pi`` at every node. At an inflection of the
+crease (``kappa_g = 0``) the bending integrand behaves like
+``|tau +- gamma'/2|^3 / |kappa_n|``, whose integral is infinite unless
+``tau = 0`` and ``gamma' = 0`` there; those two linear conditions are imposed
+as equality constraints (``docs/geometry.md``, inflections). SLSQP, with the objective and
 the constraints evaluated together once per point and their derivatives by
 central differences of those shared evaluations.
 """
@@ -21,11 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from foldopt.basis import LegendreBasis, gauss_legendre
-from foldopt.crease import SIGMA, Sheet
-from foldopt.domain import Exits, ruling_exits
-from foldopt.energy import crease_energy_density, ruling_energy, upsilon_exit
-from foldopt.fields import CreaseFields, SideFields, crease_fields, side_fields
+from foldopt.energy import EnergyModel, Evaluation
 
 MODES = ("natural", "uniform", "fixed")
 
@@ -35,94 +35,6 @@ GAMMA_MARGIN = 1e-3
 
 class InfeasibleStartError(ValueError):
     """The starting fold violates the constraints."""
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Everything one point of coefficient space gives, at the nodes."""
-
-    tau_coeffs: np.ndarray
-    gamma_coeffs: np.ndarray
-    crease: CreaseFields
-    sides: dict[str, SideFields]
-    exits: dict[str, Exits]
-    upsilon_exit: dict[str, np.ndarray]
-    ruling_energy: dict[str, np.ndarray]
-    bending: dict[str, float]
-    crease_energy: float
-
-    @property
-    def total(self) -> float:
-        return self.bending["left"] + self.bending["right"] + self.crease_energy
-
-    @property
-    def min_upsilon(self) -> float:
-        return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
-
-
-class EnergyModel:
-    """The energy of a sheet as a function of the coefficients.
-
-    What does not change between evaluations (flat crease at the nodes,
-    basis matrices, quadrature weights) is computed once here.
-
-    Parameters
-    ----------
-    sheet : Sheet
-    degree : int
-        Legendre degree of ``tau`` and ``gamma``.
-    nodes : int
-        Gauss-Legendre nodes along the crease.
-    K, gamma0 : float
-        Crease stiffness and preset angle [eq. 20].
-    crease_energy : bool
-        Include ``E_C`` (natural, fixed) or not (uniform).
-    """
-
-    def __init__(
-        self,
-        sheet: Sheet,
-        *,
-        degree: int,
-        nodes: int,
-        K: float,
-        gamma0: float,
-        crease_energy: bool = True,
-    ) -> None:
-        crease = sheet.crease
-        self.sheet = sheet
-        self.basis = LegendreBasis(crease.s0, crease.s1, degree)
-        self.s, self.weights = gauss_legendre(crease.s0, crease.s1, nodes)
-        self.matrices = self.basis.matrices(self.s)
-        self.kappa_g = np.broadcast_to(crease.kappa_g(self.s), self.s.shape).astype(float)
-        self.kappa_g_prime = np.broadcast_to(crease.kappa_g_prime(self.s), self.s.shape)
-        self.theta = crease.theta(self.s)
-        self.K = float(K)
-        self.gamma0 = float(gamma0)
-        self.crease_energy = bool(crease_energy)
-        self.evaluations = 0
-
-    def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> Evaluation:
-        """Fields, exits, upsilon and energies at the nodes."""
-        self.evaluations += 1
-        tau_coeffs = np.asarray(tau_coeffs, dtype=float)
-        gamma_coeffs = np.asarray(gamma_coeffs, dtype=float)
-        with np.errstate(all="ignore"):
-            cf = crease_fields(self.kappa_g, self.kappa_g_prime, self.matrices,
-                               tau_coeffs, gamma_coeffs)
-            sides, exits, ups, dens, bend = {}, {}, {}, {}, {}
-            for name, sigma in SIGMA.items():
-                sf = side_fields(cf, sigma)
-                ex = ruling_exits(self.sheet, name, self.s, sf.beta, theta=self.theta)
-                sides[name], exits[name] = sf, ex
-                ups[name] = upsilon_exit(sf, ex.v_exit)
-                dens[name] = ruling_energy(sf, ex.v_exit)
-                bend[name] = float(self.weights @ dens[name])
-            ec = 0.0
-            if self.crease_energy:
-                ec = float(self.weights @ crease_energy_density(cf.gamma, K=self.K,
-                                                                gamma0=self.gamma0))
-        return Evaluation(tau_coeffs, gamma_coeffs, cf, sides, exits, ups, dens, bend, ec)
 
 
 @dataclass(frozen=True)
@@ -236,6 +148,13 @@ def solve(
     def cons_jac(x):
         return central(x, lambda ev: _constraints(ev, margin))
 
+    constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}]
+    if model.inflections.size:
+        V, V1 = model.basis.matrices(model.inflections, derivatives=1)
+        zero = np.zeros_like(V)
+        A = V if mode == "uniform" else np.block([[V, zero], [zero, V1]])
+        constraints.append({"type": "eq", "fun": lambda x: A @ x, "jac": lambda x: A})
+
     iteration = [0]
 
     def on_iteration(xk):
@@ -248,7 +167,7 @@ def solve(
         x0,
         jac=objective_grad,
         method="SLSQP",
-        constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+        constraints=constraints,
         options={"maxiter": maxiter, "ftol": ftol},
         callback=on_iteration,
     )

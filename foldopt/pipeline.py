@@ -16,9 +16,9 @@ import scipy
 from foldopt import __version__
 from foldopt.crease import SIGMA, FlatCrease, Sheet
 from foldopt.domain import ruling_direction, ruling_exits
-from foldopt.energy import ruling_energy, upsilon_exit
+from foldopt.energy import EnergyModel, Evaluation, ruling_energy, upsilon_exit
 from foldopt.fields import crease_fields, side_fields
-from foldopt.optimize import EnergyModel, Evaluation, Solution, solve
+from foldopt.optimize import Solution, solve
 from foldopt.result import Configuration, Energy, Fields, OptimizerReport, Result, SideResult
 from foldopt.spec import Spec
 from foldopt.surface import fold_crease, ruling_vectors

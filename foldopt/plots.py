@@ -30,6 +30,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.ticker
 import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -72,6 +73,12 @@ def _result_color(k: int) -> str:
 
 def _ruling_subset(n: int, count: int = MAX_RULINGS) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n - 1, min(n, count))).astype(int))
+
+
+def _pastel(color: str, amount: float = 0.22) -> tuple[float, float, float]:
+    """``color`` mixed with white (opaque, so what lies below is hidden)."""
+    rgb = np.array(matplotlib.colors.to_rgb(color))
+    return tuple(amount * rgb + (1.0 - amount))
 
 
 def _energy_text(result: Result) -> str:
@@ -145,23 +152,25 @@ def _draw_rulings(ax, config: Configuration, *, legend: bool = True) -> None:
     f = config.fields
     for name in SIDES:
         side = config.side(name)
+        # The whole sheet first as planar, then the ruled part over it.
         sheet = np.concatenate([f.crease_xy, side.edge_xy[::-1]])
-        ax.add_patch(Polygon(sheet, closed=True, facecolor=PLANAR_COLOR, edgecolor="none"))
-        ruled = np.concatenate([f.crease_xy, side.exit_xy[::-1]])
         ax.add_patch(
             Polygon(
-                ruled,
+                sheet,
                 closed=True,
-                facecolor=SIDE_COLORS[name],
-                alpha=0.18,
-                edgecolor="none",
+                facecolor=PLANAR_COLOR,
+                edgecolor="#b0b0b0",
+                hatch="///",
+                linewidth=0,
             )
+        )
+        ruled = np.concatenate([f.crease_xy, side.exit_xy[::-1]])
+        ax.add_patch(
+            Polygon(ruled, closed=True, facecolor=_pastel(SIDE_COLORS[name]), edgecolor="none")
         )
         sel = _ruling_subset(len(f.s))
         segs = np.stack([f.crease_xy[sel], side.exit_xy[sel]], axis=1)
-        ax.add_collection(
-            LineCollection(segs, colors=SIDE_COLORS[name], linewidths=0.9, zorder=3)
-        )
+        ax.add_collection(LineCollection(segs, colors=SIDE_COLORS[name], linewidths=0.9, zorder=3))
         # Sheet boundary: edge and the two end segments.
         ax.plot(side.edge_xy[:, 0], side.edge_xy[:, 1], color="#404040", linewidth=1.2, zorder=4)
         for i in (0, -1):
@@ -178,7 +187,12 @@ def _draw_rulings(ax, config: Configuration, *, legend: bool = True) -> None:
             Line2D([], [], color=SIDE_COLORS["left"], label="rulings, left"),
             Line2D([], [], color=SIDE_COLORS["right"], label="rulings, right"),
             Line2D([], [], color="#404040", label="sheet outline"),
-            Patch(facecolor=PLANAR_COLOR, label="planar (no ruling)"),
+            Patch(
+                facecolor=PLANAR_COLOR,
+                edgecolor="#b0b0b0",
+                hatch="///",
+                label="planar (no ruling reaches)",
+            ),
         ]
         ax.legend(handles=handles, fontsize="small", loc="best", framealpha=0.85)
 
@@ -209,7 +223,7 @@ def _best_fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _shade(normals: np.ndarray, color: str, light: np.ndarray) -> np.ndarray:
     rgb = np.array(matplotlib.colors.to_rgb(color))
-    lam = 0.45 + 0.55 * np.abs(normals @ light)
+    lam = 0.3 + 0.7 * np.abs(normals @ light)
     out = np.clip(rgb[None] * lam[:, None] + 0.12 * (1 - lam[:, None]), 0, 1)
     return np.concatenate([out, np.full((len(out), 1), 0.95)], axis=1)
 
@@ -232,27 +246,49 @@ def _surface_polys(config: Configuration, name: str, strips: int = 120) -> list[
     return polys
 
 
-def _view_angles(points: np.ndarray) -> tuple[float, float]:
-    """Elevation and azimuth looking along the best-fit normal, tilted 35 degrees."""
-    _, vt = _best_fit_plane(points)
-    normal, minor = vt[2], vt[1]
-    if normal[2] < 0:
+def _camera(crease: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Unit vector to the camera: the crease plane's normal tilted 45 degrees.
+
+    The normal of the crease's best-fit plane is oriented towards the side the
+    fold surfaces rise to (so the inner faces of the fold are seen), and tilted
+    along the crease's long axis towards its start, so the fold is seen from
+    one end. A crease too straight for a plane uses the best-fit plane of the
+    whole surface instead.
+    """
+    c, vt = _best_fit_plane(crease)
+    sv = np.linalg.svd(crease - c, compute_uv=False)
+    if sv[1] < 1e-6 * sv[0]:
+        c, vt = _best_fit_plane(points)
+    normal, major = vt[2], vt[0]
+    if float(np.mean((points - c) @ normal)) < 0:
         normal = -normal
-    tilt = math.radians(35.0)
-    cam = math.cos(tilt) * normal - math.sin(tilt) * minor
-    cam /= np.linalg.norm(cam)
-    elev = math.degrees(math.asin(max(-1.0, min(1.0, cam[2]))))
+    if float((crease[0] - c) @ major) < 0:
+        major = -major
+    tilt = math.radians(45.0)
+    cam = math.cos(tilt) * normal + math.sin(tilt) * major
+    return cam / np.linalg.norm(cam)
+
+
+def _view_angles(cam: np.ndarray) -> tuple[float, float]:
+    """matplotlib's elevation and azimuth (degrees) of a camera direction."""
+    elev = math.degrees(math.asin(max(-1.0, min(1.0, float(cam[2])))))
     azim = math.degrees(math.atan2(cam[1], cam[0]))
     return elev, azim
 
 
 def _draw_folded(ax, config: Configuration) -> None:
     f = config.fields
-    allpts = [f.crease_xyz]
-    light = np.array([0.3, -0.5, 0.8])
+    surfaces = {name: _surface_polys(config, name) for name in SIDES}
+    allpts = [f.crease_xyz] + [p for polys in surfaces.values() for p in polys]
+    pts = np.concatenate(allpts)
+    cam = _camera(f.crease_xyz, pts)
+    # Light from above the camera, a little to the side.
+    up = np.array([0.0, 0.0, 1.0]) - cam[2] * cam
+    up = up / (np.linalg.norm(up) or 1.0)
+    light = cam + 0.8 * up + 0.4 * np.cross(cam, up)
     light /= np.linalg.norm(light)
     for name in SIDES:
-        polys = _surface_polys(config, name)
+        polys = surfaces[name]
         nrm = []
         for p in polys:
             v = np.cross(p[1] - p[0], p[-1] - p[0])
@@ -266,10 +302,8 @@ def _draw_folded(ax, config: Configuration) -> None:
         side = config.side(name)
         sel = _ruling_subset(len(f.s), 20)
         segs = np.stack([f.crease_xyz[sel], side.exit_xyz[sel]], axis=1)
-        ax.add_collection3d(Line3DCollection(segs, colors="#303030", linewidths=0.4, alpha=0.6))
-        allpts.extend(polys)
+        ax.add_collection3d(Line3DCollection(segs, colors="#202020", linewidths=0.6, alpha=0.7))
     ax.plot(*f.crease_xyz.T, color=CREASE_COLOR, linewidth=2.0, label="crease")
-    pts = np.concatenate(allpts)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     span = np.maximum(hi - lo, 1e-3 * float(np.max(hi - lo)))
     mid = 0.5 * (lo + hi)
@@ -277,7 +311,7 @@ def _draw_folded(ax, config: Configuration) -> None:
     ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
     ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
     ax.set_box_aspect(span)
-    elev, azim = _view_angles(pts)
+    elev, azim = _view_angles(cam)
     ax.view_init(elev=elev, azim=azim)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
@@ -312,20 +346,38 @@ def _v0_scale(results: list[Result]) -> tuple[float, float]:
         for c in (r.solution, r.baseline)
         for n in SIDES
     )
-    lin = width if width > 0 else 1.0
+    if not width > 0:
+        return 1.0, 1e3
+    # The linear range: the next 1-2-5 number above the longest ruling.
+    base = 10.0 ** math.floor(math.log10(width))
+    lin = next(m * base for m in (1, 2, 5, 10) if m * base >= width * (1 - 1e-12))
     return lin, 1e3 * lin
 
 
 def _clip_v0(v0: np.ndarray, clip: float) -> tuple[np.ndarray, bool]:
-    v = np.where(np.isnan(v0), np.nan, np.clip(np.nan_to_num(v0, posinf=clip, neginf=-clip),
-                                               -clip, clip))
+    v = np.where(
+        np.isnan(v0), np.nan, np.clip(np.nan_to_num(v0, posinf=clip, neginf=-clip), -clip, clip)
+    )
     return v, bool(np.any(np.abs(v0) > clip))
 
 
+def _plain(value: float, _pos=None) -> str:
+    return f"{value:.0e}" if abs(value) >= 1e5 else f"{value:.6g}"
+
+
 def _style_v0_axis(ax, lin: float, clip: float, clipped: bool) -> None:
-    ax.set_yscale("symlog", linthresh=lin)
+    ax.set_yscale("symlog", linthresh=lin, linscale=0.6)
+    # Ticks: 0, the linear threshold and the decades beyond, in plain numbers.
+    data = [np.asarray(line.get_ydata(), float) for line in ax.get_lines()]
+    values = np.concatenate([d[np.isfinite(d)] for d in data] + [np.zeros(1)])
+    lo, hi = float(values.min()), float(values.max())
+    decades = [lin] + [10.0**k for k in range(math.ceil(math.log10(lin) + 1e-9) + 1, 19)]
+    ticks = [0.0] + [t for d in decades for t in (d, -d) if lo <= t <= hi]
+    ax.set_yticks(sorted(ticks))
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_plain))
+    ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
     ax.axhline(0.0, color="#000000", linewidth=0.6)
-    ax.set_ylabel(r"$v_0$ (distance to edge of regression)")
+    ax.set_ylabel(r"$v_0$ (symlog)")
     if clipped:
         ax.text(
             0.01,
@@ -340,7 +392,7 @@ def _style_v0_axis(ax, lin: float, clip: float, clipped: bool) -> None:
 def regression_figure(result: Result) -> Figure:
     """v0 and ruling energy per side: planar-uniform start (top) vs result (bottom)."""
     lin, clip = _v0_scale([result])
-    fig = Figure(figsize=(12, 7.5), layout="constrained")
+    fig = Figure(figsize=(12, 8), layout="constrained")
     axes = fig.subplots(2, 2, sharex=True)
     for row, (config, title) in enumerate(
         ((result.baseline, "planar-uniform start"), (result.solution, "result"))
@@ -352,23 +404,21 @@ def regression_figure(result: Result) -> Figure:
             side = config.side(name)
             v0, c = _clip_v0(side.v0, clip)
             clipped |= c
-            ax_v0.plot(f.s, v0, color=SIDE_COLORS[name], linewidth=1.6, label=f"{name}: $v_0$")
+            ax_v0.plot(f.s, v0, color=SIDE_COLORS[name], linewidth=1.6)
             ax_v0.plot(
                 f.s,
                 side.sigma * side.v_exit,
                 color=SIDE_COLORS[name],
                 linestyle=":",
-                linewidth=1.0,
-                label=rf"{name}: $\sigma\,v_{{exit}}$",
+                linewidth=1.2,
             )
-            ax_e.plot(f.s, side.ruling_energy, color=SIDE_COLORS[name], linewidth=1.6, label=name)
+            ax_e.plot(f.s, side.ruling_energy, color=SIDE_COLORS[name], linewidth=1.6)
         _style_v0_axis(ax_v0, lin, clip, clipped)
-        ax_v0.set_title(f"{title}: distance to the edge of regression")
-        ax_e.set_title(f"{title}: ruling energy (total {config.energy.total:.4g})")
+        ax_v0.set_title(f"{title}: distance to the edge of regression $v_0$")
+        ax_e.set_title(f"{title}: ruling energy (total energy {config.energy.total:.4g})")
         ax_e.set_ylabel("ruling energy density $e_R$")
         for ax in (ax_v0, ax_e):
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize="small", loc="best")
             ax.margins(x=0)
     # Same energy scale in both rows.
     hi = max(axes[0, 1].get_ylim()[1], axes[1, 1].get_ylim()[1])
@@ -377,6 +427,20 @@ def regression_figure(result: Result) -> Figure:
         ax.set_ylim(lo, hi)
     for ax in axes[1]:
         ax.set_xlabel(S_LABEL)
+    handles = []
+    for name in SIDES:
+        handles += [
+            Line2D([], [], color=SIDE_COLORS[name], linewidth=1.6, label=f"{name} side"),
+            Line2D(
+                [],
+                [],
+                color=SIDE_COLORS[name],
+                linestyle=":",
+                linewidth=1.2,
+                label=rf"{name}: ruling length $\sigma\,v_{{exit}}$ (the sheet's end)",
+            ),
+        ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize="small")
     fig.suptitle(f"{result.name}: edge of regression and ruling energy")
     return fig
 
@@ -386,7 +450,7 @@ def regression_compare_figure(results: Sequence[Result]) -> Figure:
     rs = _as_list(results)
     lin, clip = _v0_scale(rs)
     fig = Figure(figsize=(12, 7.5), layout="constrained")
-    axes = fig.subplots(2, 2, sharex=False)
+    axes = fig.subplots(2, 2, sharex=True)
     clipped = {n: False for n in SIDES}
     for k, r in enumerate(rs):
         color = _result_color(k)
@@ -411,9 +475,12 @@ def regression_compare_figure(results: Sequence[Result]) -> Figure:
         axes[1, col].set_xlabel(S_LABEL)
         for ax in axes[:, col]:
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize="small", loc="best")
             for spine in ("left", "right", "top", "bottom"):
                 ax.spines[spine].set_edgecolor(SIDE_COLORS[name])
+    handles, labels = axes[1, 0].get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize="small"
+    )
     fig.suptitle("edge of regression and ruling energy (dashed: planar-uniform start)")
     return fig
 
@@ -511,6 +578,15 @@ def _save(fig: Figure, path: Path, fmt: str, dpi: int) -> Path:
     return path
 
 
+def _selected(figures: Sequence[str] | None, known: dict) -> list[str]:
+    if figures is None:
+        return list(known)
+    unknown = [f for f in figures if f not in SINGLE]
+    if unknown:
+        raise ValueError(f"unknown figure {unknown[0]!r}; known: {', '.join(SINGLE)}")
+    return [f for f in known if f in figures]
+
+
 def plot_results(
     results: Sequence[Result],
     stems: Sequence[str],
@@ -518,21 +594,28 @@ def plot_results(
     *,
     fmt: str = "png",
     dpi: int = 150,
+    figures: Sequence[str] | None = None,
 ) -> list[Path]:
-    """Write every figure of each result (``<stem>_<figure>.<fmt>``) and, for
-    two or more results, the overlays (``compare_<figure>.<fmt>``)."""
+    """Write the figures of each result (``<stem>_<figure>.<fmt>``) and, for
+    two or more results, the overlays (``compare_<figure>.<fmt>``).
+
+    ``figures`` selects by name (:data:`FIGURES`; default all).
+    """
     fmt = fmt.lower()
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format {fmt!r}; use one of {', '.join(FORMATS)}")
+    single = _selected(figures, SINGLE)
+    compare = _selected(figures, COMPARE)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for r, stem in zip(results, stems, strict=True):
-        for name, make in SINGLE.items():
-            written.append(_save(make(r), out / f"{stem}_{name}.{fmt}", fmt, dpi))
+        for name in single:
+            written.append(_save(SINGLE[name](r), out / f"{stem}_{name}.{fmt}", fmt, dpi))
     if len(results) > 1:
-        for name, make in COMPARE.items():
-            written.append(_save(make(list(results)), out / f"compare_{name}.{fmt}", fmt, dpi))
+        for name in compare:
+            fig = COMPARE[name](list(results))
+            written.append(_save(fig, out / f"compare_{name}.{fmt}", fmt, dpi))
     return written
 
 
@@ -542,12 +625,14 @@ def plot_files(
     out_dir: str | os.PathLike | None = None,
     fmt: str = "png",
     dpi: int = 150,
+    figures: Sequence[str] | None = None,
 ) -> list[Path]:
     """Read result files and write their figures; return the paths written.
 
     Figures go to ``out_dir`` (default: the folder of the first result),
     named ``<stem>_<figure>.<fmt>``; with two or more results also
-    ``compare_<figure>.<fmt>`` overlays. Raises
+    ``compare_<figure>.<fmt>`` overlays of the fields, regression and
+    deviation figures. ``figures`` selects by name (default all). Raises
     :class:`foldopt.store.ResultFileError` for a file that is not a result.
     """
     from foldopt.store import read_result
@@ -560,4 +645,4 @@ def plot_files(
     if len(set(stems)) < len(stems):  # same stem from different folders
         stems = [f"{p.stem}-{k}" for k, p in enumerate(paths)]
     folder = Path(out_dir) if out_dir is not None else paths[0].parent
-    return plot_results(results, stems, folder, fmt=fmt, dpi=dpi)
+    return plot_results(results, stems, folder, fmt=fmt, dpi=dpi, figures=figures)

@@ -1,0 +1,133 @@
+"""The ``plot`` and ``export`` commands (added to the main app by ``register``).
+
+matplotlib and the figure code are imported inside the commands, so that
+``foldopt solve`` never imports them.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(2)
+
+
+def plot(
+    results: Annotated[
+        list[Path], typer.Argument(metavar="RESULT.h5...", help="One or more foldopt result files.")
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Folder for the figures (default: next to the first)."),
+    ] = None,
+    fmt: Annotated[
+        str, typer.Option("--format", "-f", help="Figure format: png, svg or pdf.")
+    ] = "png",
+    dpi: Annotated[
+        int, typer.Option("--dpi", min=10, max=2400, help="Resolution of PNG figures.")
+    ] = 150,
+    figures: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--figure",
+            metavar="NAME",
+            help="Only this figure (repeatable): fields, rulings, folded, regression, "
+            "deviation, summary.",
+        ),
+    ] = None,
+) -> None:
+    """Draw the figures of one or more results (overlays for two or more)."""
+    from foldopt.store import ResultFileError
+
+    fmt = fmt.lower()
+    if fmt not in ("png", "svg", "pdf"):
+        raise _fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.plots import plot_files
+
+    try:
+        written = plot_files(results, out_dir=out, fmt=fmt, dpi=dpi, figures=figures or None)
+    except ResultFileError as exc:
+        raise _fail(str(exc)) from None
+    except ValueError as exc:
+        raise _fail(str(exc)) from None
+    except OSError as exc:
+        raise _fail(f"could not write the figures ({exc.strerror or exc})") from None
+    for path in written:
+        typer.echo(str(path))
+
+
+def export(
+    result: Annotated[Path, typer.Argument(metavar="RESULT.h5", help="A foldopt result file.")],
+    mesh: Annotated[
+        Path | None, typer.Option("--mesh", help="Folded sheet mesh: .obj, .stl or .ply (ASCII).")
+    ] = None,
+    pattern: Annotated[
+        Path | None, typer.Option("--pattern", help="True-scale crease pattern (.svg).")
+    ] = None,
+    fold: Annotated[
+        Path | None, typer.Option("--fold", help="Crease pattern as FOLD (.fold).")
+    ] = None,
+    unit: Annotated[
+        float, typer.Option("--unit", min=1e-6, help="Millimetres per model unit in the SVG.")
+    ] = 10.0,
+    segments: Annotated[
+        int,
+        typer.Option("--segments", min=1, max=10000, help="Mesh vertices per ruling (+ crease)."),
+    ] = 8,
+    rulings: Annotated[
+        int | None,
+        typer.Option(
+            "--rulings",
+            min=2,
+            help="Rulings per side (mesh default: every grid point; SVG/FOLD: 40 hinge lines).",
+        ),
+    ] = None,
+) -> None:
+    """Write a mesh, an SVG crease pattern and/or a FOLD file of a result."""
+    from foldopt import export as ex
+    from foldopt.store import ResultFileError, read_result
+
+    if mesh is None and pattern is None and fold is None:
+        raise _fail("nothing to export: give at least one of --mesh, --pattern, --fold")
+    if mesh is not None and mesh.suffix.lower() not in ex.MESH_FORMATS:
+        raise _fail(f"--mesh {mesh}: use a .obj, .stl or .ply file name")
+    if pattern is not None and pattern.suffix.lower() != ".svg":
+        raise _fail(f"--pattern {pattern}: use a .svg file name")
+    try:
+        res = read_result(result)
+    except ResultFileError as exc:
+        raise _fail(str(exc)) from None
+    hinges = rulings if rulings is not None else ex.HINGE_RULINGS
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ex.CrossingRulingsWarning)
+        try:
+            _write_exports(ex, res, result, mesh, pattern, fold, unit, segments, rulings, hinges)
+        finally:
+            for w in caught:
+                typer.echo(f"warning: {w.message}", err=True)
+
+
+def _write_exports(ex, res, result, mesh, pattern, fold, unit, segments, rulings, hinges) -> None:
+    try:
+        if mesh is not None:
+            typer.echo(str(ex.write_mesh(res, mesh, rulings=rulings, segments=segments).path))
+        if pattern is not None:
+            typer.echo(str(ex.write_pattern_svg(res, pattern, unit_mm=unit, rulings=hinges)))
+        if fold is not None:
+            typer.echo(str(ex.write_fold(res, fold, rulings=hinges)))
+    except OSError as exc:
+        raise _fail(f"could not write ({exc.strerror or exc}): {exc.filename or ''}") from None
+    except ValueError as exc:
+        raise _fail(f"{result}: {exc}") from None
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``plot`` and ``export`` commands to ``app``."""
+    app.command("plot")(plot)
+    app.command("export")(export)
