@@ -180,12 +180,22 @@ def ruling_exits(
     through = np.argmin(candidates, axis=0)
     v_exit = candidates[through, np.arange(len(s))]
 
-    # a ruling that starts on an end and points out of the sheet has no length
+    # a ruling that starts on an end: pointing out of the sheet it has no
+    # length; running along the end segment it is that segment
     tangential = e[:, 0] * np.cos(theta_s) + e[:, 1] * np.sin(theta_s)
-    at_start = np.isclose(s, crease.s0, rtol=0, atol=min_v) & (tangential < 0)
-    at_end = np.isclose(s, crease.s1, rtol=0, atol=min_v) & (tangential > 0)
-    v_exit = np.where(at_start | at_end, 0.0, v_exit)
-    through = np.where(at_start, EXIT_START, np.where(at_end, EXIT_END, through))
+    along_tol = 1e-9
+    first = np.isclose(s, crease.s0, rtol=0, atol=min_v)
+    last = np.isclose(s, crease.s1, rtol=0, atol=min_v)
+    on_start = first & (np.abs(tangential) <= along_tol)
+    on_end = last & (np.abs(tangential) <= along_tol)
+    out_start = first & (tangential < -along_tol)
+    out_end = last & (tangential > along_tol)
+    width = sheet.width(side, s)
+    v_exit = np.where(out_start | out_end, 0.0, v_exit)
+    v_exit = np.where(on_start | on_end, width, v_exit)
+    through = np.where(out_start, EXIT_START, np.where(out_end, EXIT_END, through))
+    through = np.where(on_start | on_end, EXIT_EDGE, through)  # it meets the edge at the corner
+    u = np.where(on_start, crease.s0, np.where(on_end, crease.s1, u))
     u = np.where(through == EXIT_EDGE, u, np.nan)
     # a ray that meets nothing cannot happen in a closed region; keep it finite
     v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)

@@ -1,0 +1,196 @@
+"""Shared test fixtures.
+
+Sections are owned by the tests that use them; keep new fixtures in their own
+clearly named section.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from foldopt.result import (
+    EXIT_EDGE,
+    Configuration,
+    Energy,
+    Fields,
+    OptimizerReport,
+    Result,
+    SideResult,
+)
+
+# ---------------------------------------------------------------------------
+# Synthetic results for the plot and export tests (closed form, no solver).
+#
+# Quarter of the unit circle, kappa_g = 1, s in [0, pi/2], folded planar and
+# uniform at fold angle gamma. Flat crease f(s) = (cos s, sin s): the left side
+# (the side N points to) is the inside. Rulings are perpendicular to the crease
+# (beta = pi/2); the left flap is a cone with apex at the circle's centre
+# (v0 = +1), the right flap a cone opening the other way (v0 = -1). Folded, the
+# crease is a circle of radius cos(gamma/2) in the plane z = 0.
+# ---------------------------------------------------------------------------
+
+
+def _quarter_circle_configuration(
+    gamma: float, width_left: float, width_right: float, n: int, K: float, gamma0: float
+) -> Configuration:
+    s = np.linspace(0.0, math.pi / 2, n)
+    c, h = math.cos(gamma / 2), math.sin(gamma / 2)
+    radial = np.stack([np.cos(s), np.sin(s)], axis=1)  # outward unit vector, flat
+    N = -radial  # flat normal: to the centre (left)
+    crease_xy = radial.copy()
+
+    phi = s / c  # folded angle around the z axis (arc length s on a radius-c circle)
+    out3 = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)
+    T3 = np.stack([-np.sin(phi), np.cos(phi), np.zeros(n)], axis=1)
+    n3 = -out3
+    b3 = np.cross(T3, n3)
+    crease_xyz = c * out3
+    frame = np.stack([T3, n3, b3], axis=1)
+
+    sides = {}
+    widths = {"left": width_left, "right": width_right}
+    for name, sigma in (("left", 1), ("right", -1)):
+        w = widths[name]
+        v0 = np.full(n, float(sigma))  # sin(beta) / (sigma kappa_g + beta')
+        v_exit = np.full(n, w)
+        kappa_p = np.full(n, math.tan(gamma / 2))
+        length = -v0 * np.log1p(-v_exit / v0)
+        ruling_xy = sigma * N
+        ruling_xyz = sigma * c * n3 + h * b3
+        sides[name] = SideResult(
+            sigma=sigma,
+            beta=np.full(n, math.pi / 2),
+            v0=v0,
+            v_exit=v_exit,
+            kappa_p=kappa_p,
+            ruling_energy=kappa_p**2 * length,
+            upsilon_exit=1.0 - v_exit / v0,
+            exit_through=np.full(n, EXIT_EDGE, dtype=np.int64),
+            exit_xy=crease_xy + w * ruling_xy,
+            exit_xyz=crease_xyz + w * ruling_xyz,
+            ruling_xy=ruling_xy,
+            ruling_xyz=ruling_xyz,
+            edge_xy=crease_xy + sigma * w * N,
+        )
+    bend = {k: float(np.trapezoid(sides[k].ruling_energy, s)) for k in ("left", "right")}
+    crease = 0.5 * K * (math.pi / 2) * (math.cos(gamma / 2) - math.cos(gamma0 / 2)) ** 2
+    fields = Fields(
+        s=s,
+        tau=np.zeros(n),
+        gamma=np.full(n, gamma),
+        kappa_g=np.ones(n),
+        kappa_n=np.full(n, math.tan(gamma / 2)),
+        crease_xy=crease_xy,
+        crease_xyz=crease_xyz,
+        frame_xyz=frame,
+    )
+    coeffs = np.zeros(7)
+    gamma_coeffs = coeffs.copy()
+    gamma_coeffs[0] = gamma
+    return Configuration(
+        tau_coeffs=coeffs,
+        gamma_coeffs=gamma_coeffs,
+        energy=Energy(bend["left"], bend["right"], crease),
+        fields=fields,
+        left=sides["left"],
+        right=sides["right"],
+    )
+
+
+def make_quarter_circle_result(
+    *,
+    gamma: float = 1.3,
+    gamma_baseline: float = math.pi / 2,
+    width_left: float = 0.8,
+    width_right: float = 0.8,
+    n: int = 401,
+    K: float = 50.0,
+    gamma0: float = math.pi / 2,
+    name: str = "synthetic-quarter-circle",
+) -> Result:
+    """A planar-uniform quarter-circle fold at ``gamma`` (baseline at ``gamma_baseline``)."""
+    return Result(
+        name=name,
+        mode="natural",
+        s0=0.0,
+        s1=math.pi / 2,
+        K=K,
+        gamma0=gamma0,
+        solution=_quarter_circle_configuration(gamma, width_left, width_right, n, K, gamma0),
+        baseline=_quarter_circle_configuration(
+            gamma_baseline, width_left, width_right, n, K, gamma0
+        ),
+        optimizer=OptimizerReport(
+            success=True,
+            message="synthetic closed form",
+            iterations=0,
+            evaluations=0,
+            seconds=0.0,
+            constraint_margin=1.0 - width_left,
+        ),
+        spec_yaml="name: synthetic-quarter-circle\n",
+    )
+
+
+@pytest.fixture(scope="session")
+def synthetic_quarter_circle() -> Result:
+    """Closed-form quarter-circle result, width 0.8, 401 grid points."""
+    return make_quarter_circle_result()
+
+
+@pytest.fixture(scope="session")
+def synthetic_quarter_circle_h5(tmp_path_factory, synthetic_quarter_circle):
+    """The synthetic quarter circle written to an HDF5 result file."""
+    from foldopt.store import write_result
+
+    path = tmp_path_factory.mktemp("synthetic") / "quarter.h5"
+    return write_result(synthetic_quarter_circle, path)
+
+
+@pytest.fixture(scope="session")
+def synthetic_quarter_circle_narrow_h5(tmp_path_factory):
+    """A second synthetic result (other widths and fold angle) for overlays."""
+    from foldopt.store import write_result
+
+    result = make_quarter_circle_result(
+        gamma=1.0, width_left=0.5, width_right=0.3, name="synthetic-narrow"
+    )
+    path = tmp_path_factory.mktemp("synthetic") / "narrow.h5"
+    return write_result(result, path)
+
+
+# ---------------------------------------------------------------------------
+# A small real solve for the plot and export tests (skipped without the solver).
+# ---------------------------------------------------------------------------
+
+SMALL_NATURAL_SPEC = """\
+name: small-natural
+crease: {kappa_g: 1, s: [0, pi/2]}
+sheet: {width: 0.8}
+material: {K: 50, gamma0: pi/2}
+fold: {mode: natural}
+basis: {degree: 3, nodes: 32}
+solver: {maxiter: 60}
+"""
+
+
+@pytest.fixture(scope="session")
+def real_small_result_h5(tmp_path_factory):
+    """A quarter circle solved by foldopt.pipeline (degree 3), written to HDF5."""
+    pipeline = pytest.importorskip("foldopt.pipeline")
+    from foldopt.spec import spec_from_yaml
+    from foldopt.store import write_result
+
+    result = pipeline.run(spec_from_yaml(SMALL_NATURAL_SPEC))
+    path = tmp_path_factory.mktemp("real") / "small-natural.h5"
+    return write_result(result, path)
+
+
+@pytest.fixture(scope="session")
+def real_small_result(real_small_result_h5):
+    from foldopt.store import read_result
+
+    return read_result(real_small_result_h5)
