@@ -18,7 +18,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from foldopt import __version__
+from foldopt import __version__, cli_figures
 
 app = typer.Typer(
     name="foldopt",
@@ -170,15 +170,7 @@ def _main(
     """Predict the natural (lowest-energy) shape of a curved-crease fold."""
 
 
-def _register_figures() -> None:
-    try:
-        from foldopt import cli_figures
-    except ImportError:  # pragma: no cover - figures are optional at import time
-        return
-    cli_figures.register(app)
-
-
-_register_figures()
+cli_figures.register(app)
 
 
 def main() -> None:
