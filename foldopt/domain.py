@@ -217,7 +217,9 @@ def corner_breakpoints(
     splitting the crease quadrature at these points keeps it spectrally
     accurate. Each change of the exit class at the sorted nodes ``s`` (to or
     from EXIT_START, EXIT_END) brackets a root of
-    ``h(s) = cross(corner - f(s), e(s))``, refined by the Illinois method.
+    ``h(s) = cross(corner - f(s), e(s))``, refined by the Illinois method. A
+    change with no such root is a ruling grazing the (concave) edge, where
+    ``v_exit`` jumps; it is located by bisection on the exit class.
 
     Parameters
     ----------
@@ -249,6 +251,8 @@ def corner_breakpoints(
         a, b = points[change], points[change + 1]
         ha, hb = h(a), h(b)
         ok = (np.sign(ha) != np.sign(hb)) & (ha != 0) & (hb != 0)
+        if not ok.all():  # not a corner: a ruling grazing the edge, where v_exit jumps
+            found.append(_bisect_class(sheet, side, a[~ok], b[~ok], code, beta_at, tol))
         a, b, ha, hb = a[ok], b[ok], ha[ok], hb[ok]
         if a.size == 0:
             continue
@@ -275,3 +279,18 @@ def corner_breakpoints(
         return np.empty(0)
     out = np.unique(np.concatenate(found))
     return out[(out > s0) & (out < s1)]
+
+
+def _bisect_class(sheet: Sheet, side: str, a: np.ndarray, b: np.ndarray, code: int,
+                  beta_at: Callable[[np.ndarray], np.ndarray], tol: float) -> np.ndarray:
+    """Where the exit class (``== code`` or not) flips in each bracket ``[a, b]``."""
+
+    def is_code(x: np.ndarray) -> np.ndarray:
+        return ruling_exits(sheet, side, x, beta_at(x)).through == code
+
+    ca = is_code(a)
+    while np.any(b - a > tol):
+        m = 0.5 * (a + b)
+        same = is_code(m) == ca
+        a, b = np.where(same, m, a), np.where(same, b, m)
+    return 0.5 * (a + b)
