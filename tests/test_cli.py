@@ -1,0 +1,148 @@
+"""The command line, driven as a user would through typer's CliRunner."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from foldopt.cli import app
+
+runner = CliRunner()
+
+SMALL = """\
+name: small
+crease:
+  kappa_g: 1
+  s: [0, pi/2]
+sheet:
+  width: 0.6
+material:
+  K: 20
+  gamma0: pi/2
+fold:
+  mode: uniform
+basis:
+  degree: 2
+  nodes: 16
+solver:
+  grid_points: 41
+"""
+
+
+@pytest.fixture
+def spec(tmp_path):
+    path = tmp_path / "small.yaml"
+    path.write_text(SMALL)
+    return path
+
+
+def _no_traceback(result):
+    text = result.output + (result.stderr or "")
+    assert "Traceback" not in text, text
+
+
+def test_solve_writes_result_and_prints_summary(spec, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["solve", str(spec)])
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "runs" / "small.h5"
+    assert out.is_file()
+    for word in ("uniform", "bending left", "bending right", "crease", "total",
+                 "planar-uniform", "reduction", "converged", "iterations", "upsilon",
+                 str(out.relative_to(tmp_path))):
+        assert word in result.stdout, word
+    info = runner.invoke(app, ["info", str(out)])
+    assert info.exit_code == 0
+    # the same energies come back from the file
+    for line in result.stdout.splitlines():
+        if line.startswith("total"):
+            assert line in info.stdout
+
+
+def test_json_summary_and_overrides(spec, tmp_path):
+    out = tmp_path / "k.h5"
+    result = runner.invoke(app, ["solve", str(spec), "--json", "-o", str(out),
+                                 "--set", "material.K=7", "--set", "fold.mode=natural",
+                                 "--set", "sheet.width=0.5"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert set(summary) >= {"name", "output", "mode", "energy", "baseline", "reduction",
+                            "optimizer"}
+    assert summary["mode"] == "natural" and summary["output"] == str(out)
+    assert set(summary["energy"]) == {"bending_left", "bending_right", "crease", "total"}
+    assert set(summary["optimizer"]) == {"success", "message", "iterations", "evaluations",
+                                         "seconds"}
+    base = summary["baseline"]["energy"]["total"]
+    assert summary["reduction"] == pytest.approx(1 - summary["energy"]["total"] / base)
+    with h5py.File(out, "r") as f:
+        spec_yaml = f.attrs["spec_yaml"]
+        assert "K: 7" in spec_yaml and "natural" in spec_yaml and "0.5" in spec_yaml
+        assert f["energy"].attrs["total"] == pytest.approx(summary["energy"]["total"])
+    info = runner.invoke(app, ["info", str(out), "--json"])
+    assert json.loads(info.stdout)["energy"] == summary["energy"]
+
+
+@pytest.mark.parametrize(("override", "words"), [
+    ("material.gamma0=4", ["material.gamma0"]),
+    ("material.KK=4", ["material.KK", "did you mean"]),
+    ("crease.kappa_g=__import__('os')", ["crease.kappa_g"]),
+    ("sheet.width=1.5", ["sheet.width_left", "self-intersects", "s ="]),
+    ("solver.margin=0.5", ["infeasible", "left"]),
+    ("nonsense", ["KEY=VALUE"]),
+])
+def test_bad_input_exit_2_nothing_written(spec, tmp_path, override, words):
+    out = tmp_path / "out" / "bad.h5"
+    result = runner.invoke(app, ["solve", str(spec), "-o", str(out), "--set", override])
+    assert result.exit_code == 2, result.output
+    _no_traceback(result)
+    for word in words:
+        assert word in result.stderr, (word, result.stderr)
+    assert result.stdout == ""
+    assert not out.exists()
+    assert not any(p.suffix in {".h5", ".tmp"} for p in tmp_path.rglob("*") if p.is_file()
+                   and p.name != "small.yaml")
+
+
+def test_missing_spec_and_bad_result_file(tmp_path):
+    result = runner.invoke(app, ["solve", str(tmp_path / "absent.yaml")])
+    assert result.exit_code == 2
+    _no_traceback(result)
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not hdf5")
+    result = runner.invoke(app, ["info", str(bad)])
+    assert result.exit_code == 2 and "not an HDF5 file" in result.stderr
+    _no_traceback(result)
+
+
+def test_unwritable_output_is_exit_2(spec, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = runner.invoke(app, ["solve", str(spec), "-o", str(blocker / "sub" / "a.h5")])
+    assert result.exit_code == 2
+    assert "cannot write" in result.stderr
+    _no_traceback(result)
+
+
+def test_not_converged_is_exit_1_with_result_written(spec, tmp_path):
+    out = tmp_path / "short.h5"
+    result = runner.invoke(app, ["solve", str(spec), "-o", str(out), "--json",
+                                 "--set", "solver.maxiter=1", "--set", "fold.mode=natural"])
+    assert result.exit_code == 1, result.output
+    assert json.loads(result.stdout)["optimizer"]["success"] is False
+    with h5py.File(out, "r") as f:
+        assert not f["optimizer"].attrs["success"]
+
+
+def test_python_dash_m(spec, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "m.h5"
+    proc = subprocess.run([sys.executable, "-m", "foldopt", "solve", str(spec), "-o", str(out),
+                           "--json"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["output"] == str(out)
+    assert "matplotlib" not in proc.stderr
