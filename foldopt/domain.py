@@ -41,12 +41,16 @@ class Exits:
     through : EXIT_EDGE, EXIT_START or EXIT_END per ruling.
     u_edge : edge parameter of the exit point (nan where it leaves by an end).
     fallbacks : how many rulings needed the edge scan.
+    dv_dbeta : d v_exit / d beta with the crease point held, by implicit
+        differentiation of ``f + v e(beta) = boundary(u)``:
+        ``-v cross(de/dbeta, t) / cross(e, t)``, ``t`` the boundary's tangent.
     """
 
     v_exit: np.ndarray
     through: np.ndarray
     u_edge: np.ndarray
     fallbacks: int
+    dv_dbeta: np.ndarray
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -199,7 +203,20 @@ def ruling_exits(
     u = np.where(through == EXIT_EDGE, u, np.nan)
     # a ray that meets nothing cannot happen in a closed region; keep it finite
     v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)
-    return Exits(v_exit, through.astype(np.int8), u, fallbacks)
+
+    # d v_exit / d beta: the boundary's tangent at each exit point
+    tangent = np.empty_like(e)
+    tangent[:] = corners[0, 1] - corners[0, 0]
+    tangent[through == EXIT_END] = corners[1, 1] - corners[1, 0]
+    at_edge = (through == EXIT_EDGE) & np.isfinite(u)
+    if at_edge.any():
+        tangent[at_edge] = sheet.edge_and_derivative(side, u[at_edge])[1]
+    e_beta = sigma * np.stack([-e[:, 1], e[:, 0]], axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dv = -v_exit * _cross(e_beta, tangent) / _cross(e, tangent)
+    fixed = out_start | out_end | on_start | on_end | ~np.isfinite(dv)
+    dv = np.where(fixed, 0.0, dv)
+    return Exits(v_exit, through.astype(np.int8), u, fallbacks, dv)
 
 
 def corner_breakpoints(

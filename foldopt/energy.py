@@ -12,14 +12,20 @@ Bending of one side, with the inner integral over the ruling in closed form
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from foldopt.basis import LegendreBasis, composite_gauss
 from foldopt.crease import SIGMA, Sheet
 from foldopt.domain import Exits, corner_breakpoints, ruling_exits
-from foldopt.fields import CreaseFields, SideFields, crease_fields, side_fields
+from foldopt.fields import (
+    CreaseFields,
+    SideFields,
+    crease_fields,
+    side_field_derivatives,
+    side_fields,
+)
 
 #: ``1 - v_exit / v0`` below which ``l`` is continued by its quadratic Taylor
 #: polynomial, so that infeasible trial points give large finite energies.
@@ -50,6 +56,26 @@ def ruling_length_weight(v_exit: np.ndarray, inv_v0: np.ndarray) -> np.ndarray:
     return v_exit * g
 
 
+def ruling_length_weight_derivatives(
+    v_exit: np.ndarray, inv_v0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``l`` and its exact partial derivatives ``dl/dv_exit``, ``dl/d(1/v0)``."""
+    x = v_exit * inv_v0
+    xc = 1.0 - UPSILON_FLOOR
+    small = np.abs(x) < 1e-6
+    beyond = x >= xc
+    length = ruling_length_weight(v_exit, inv_v0)
+    xs = np.where(small | (x == 0), 1.0, x)
+    g = np.where(small, 1.0 + x / 2.0 + x * x / 3.0,
+                 length / np.where(v_exit == 0, 1.0, v_exit))
+    g = np.where(v_exit == 0, 1.0 + x / 2.0, g)
+    # g' = (h'(x) - g) / x with h = -log(1 - x) (or its continuation past xc)
+    h_prime = np.where(beyond, 1.0 / UPSILON_FLOOR + (x - xc) / UPSILON_FLOOR**2,
+                       1.0 / (1.0 - np.where(beyond, 0.0, x)))
+    g_prime = np.where(small, 0.5 + 2.0 * x / 3.0, (h_prime - g) / xs)
+    return length, g + v_exit * g_prime * inv_v0, v_exit * v_exit * g_prime
+
+
 def ruling_energy(side: SideFields, v_exit: np.ndarray) -> np.ndarray:
     """Bending energy per unit crease length, ``kappa_p^2 sin(beta) l`` [eq. 23]."""
     return side.kappa_p_sq_sin_beta * ruling_length_weight(v_exit, side.inv_v0)
@@ -73,6 +99,8 @@ class Evaluation:
     ruling_energy: dict[str, np.ndarray]
     bending: dict[str, float]
     crease_energy: float
+    gradient: np.ndarray | None = None
+    upsilon_jacobian: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -129,11 +157,19 @@ class EnergyModel:
         self.crease_energy = bool(crease_energy)
         self.evaluations = 0
 
-    def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> Evaluation:
-        """Fields, exits, upsilon and energies at the nodes."""
+    def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, *,
+                 gradient: bool = False) -> Evaluation:
+        """Fields, exits, upsilon and energies at the nodes.
+
+        With ``gradient=True`` the evaluation also carries the exact gradient
+        of the total energy and the Jacobian of ``upsilon_exit`` (per side)
+        with respect to ``concatenate([tau_coeffs, gamma_coeffs])``.
+        """
         self.evaluations += 1
         tau_coeffs = np.asarray(tau_coeffs, dtype=float)
         gamma_coeffs = np.asarray(gamma_coeffs, dtype=float)
+        grad = np.zeros(tau_coeffs.size + gamma_coeffs.size) if gradient else None
+        ups_jac: dict[str, np.ndarray] = {}
         with np.errstate(all="ignore"):
             cf = crease_fields(self.kappa_g, self.kappa_g_prime, self.matrices,
                                tau_coeffs, gamma_coeffs)
@@ -144,25 +180,48 @@ class EnergyModel:
                 sides[name], exits[name] = sf, ex
                 ups[name] = upsilon_exit(sf, ex.v_exit)
                 dens[name] = ruling_energy(sf, ex.v_exit)
-                bend[name] = self._bending(name, sf, ex, dens[name], tau_coeffs, gamma_coeffs)
+                if gradient:
+                    d_rho, d_ups = _local_derivatives(cf, sf, ex)
+                    ups_jac[name] = _to_coefficients(d_ups, self.matrices)
+                    base = (self.weights, d_rho, self.matrices)
+                else:
+                    base = None
+                bend[name], g = self._bending(name, sf, ex, dens[name], tau_coeffs,
+                                              gamma_coeffs, base)
+                if gradient:
+                    grad += g
             ec = 0.0
             if self.crease_energy:
                 ec = float(self.weights @ crease_energy_density(cf.gamma, K=self.K,
                                                                 gamma0=self.gamma0))
-        return Evaluation(tau_coeffs, gamma_coeffs, cf, sides, exits, ups, dens, bend, ec)
-
+                if gradient:
+                    half = 0.5 * cf.gamma
+                    d_gamma = -0.5 * self.K * (np.cos(half) - np.cos(0.5 * self.gamma0)) \
+                        * np.sin(half)
+                    grad[tau_coeffs.size:] += (self.weights * d_gamma) @ self.matrices[0]
+        return Evaluation(tau_coeffs, gamma_coeffs, cf, sides, exits, ups, dens, bend, ec,
+                          grad, ups_jac)
 
     def crease_fields_at(self, s: np.ndarray, tau_coeffs: np.ndarray,
-                         gamma_coeffs: np.ndarray) -> CreaseFields:
+                         gamma_coeffs: np.ndarray,
+                         matrices: list[np.ndarray] | None = None) -> CreaseFields:
         """Crease fields at any points (basis matrices built on the fly)."""
         crease = self.sheet.crease
         k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
         kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
-        return crease_fields(k, kp, self.basis.matrices(s), tau_coeffs, gamma_coeffs)
+        matrices = self.basis.matrices(s) if matrices is None else matrices
+        return crease_fields(k, kp, matrices, tau_coeffs, gamma_coeffs)
 
     def _bending(self, name: str, sf: SideFields, ex: Exits, density: np.ndarray,
-                 tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> float:
-        """E_B of one side [eq. 19], split where rulings start leaving by an end."""
+                 tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray,
+                 base: tuple | None) -> tuple[float, np.ndarray | None]:
+        """E_B of one side [eq. 19] (and its gradient when ``base`` is given),
+        split where rulings start leaving by an end.
+
+        The breakpoints move with the coefficients, but at a kink the
+        integrand is continuous, so (Leibniz) their motion adds nothing to
+        the gradient; at a grazing jump it would, and is neglected.
+        """
         sigma = SIGMA[name]
 
         def beta_at(x: np.ndarray) -> np.ndarray:
@@ -170,10 +229,49 @@ class EnergyModel:
 
         breaks = corner_breakpoints(self.sheet, name, self.s, ex.through, beta_at)
         if breaks.size == 0:
-            return float(self.weights @ density)
+            if base is None:
+                return float(self.weights @ density), None
+            w, d_rho, matrices = base
+            return float(w @ density), _to_coefficients(d_rho, matrices, w)
         crease = self.sheet.crease
         s, w = composite_gauss(crease.s0, crease.s1, np.concatenate([breaks, self.inflections]),
                                0, per_panel=self.panel_size)
-        sf_p = side_fields(self.crease_fields_at(s, tau_coeffs, gamma_coeffs), sigma)
+        matrices = self.basis.matrices(s)
+        cf_p = self.crease_fields_at(s, tau_coeffs, gamma_coeffs, matrices)
+        sf_p = side_fields(cf_p, sigma)
         ex_p = ruling_exits(self.sheet, name, s, sf_p.beta)
-        return float(w @ ruling_energy(sf_p, ex_p.v_exit))
+        value = float(w @ ruling_energy(sf_p, ex_p.v_exit))
+        if base is None:
+            return value, None
+        d_rho, _ = _local_derivatives(cf_p, sf_p, ex_p)
+        return value, _to_coefficients(d_rho, matrices, w)
+
+
+def _local_derivatives(cf: CreaseFields, sf: SideFields,
+                       ex: Exits) -> tuple[np.ndarray, np.ndarray]:
+    """d(ruling energy) and d(upsilon_exit) by the five local inputs, ``(5, n)`` each."""
+    d = side_field_derivatives(cf, sf)
+    length, dl_dv, dl_dq = ruling_length_weight_derivatives(ex.v_exit, sf.inv_v0)
+    dv = ex.dv_dbeta * d.beta
+    d_rho = (d.kappa_p_sq_sin_beta * length
+             + sf.kappa_p_sq_sin_beta * (dl_dv * dv + dl_dq * d.inv_v0))
+    d_ups = -(dv * sf.inv_v0 + ex.v_exit * d.inv_v0)
+    return d_rho, d_ups
+
+
+def _to_coefficients(d_local: np.ndarray, matrices: list[np.ndarray],
+                     weights: np.ndarray | None = None) -> np.ndarray:
+    """Chain rule through the basis: local rows ``(5, n)`` -> coefficients.
+
+    With ``weights``: the gradient of ``sum(w * f)``, shape ``(2 size,)``;
+    without: the Jacobian of ``f`` at each node, shape ``(n, 2 size)``.
+    """
+    V, V1, V2 = matrices[:3]
+    if weights is not None:
+        d_local = d_local * weights
+        tau = d_local[0] @ V + d_local[1] @ V1
+        gamma = d_local[2] @ V + d_local[3] @ V1 + d_local[4] @ V2
+        return np.concatenate([tau, gamma])
+    tau = d_local[0][:, None] * V + d_local[1][:, None] * V1
+    gamma = d_local[2][:, None] * V + d_local[3][:, None] * V1 + d_local[4][:, None] * V2
+    return np.concatenate([tau, gamma], axis=1)

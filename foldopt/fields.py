@@ -120,3 +120,70 @@ def side_fields(crease: CreaseFields, sigma: int) -> SideFields:
     # kappa_p^2 sin(beta) = (kn^2 + ts^2)^(3/2) / |kn|, finite wherever ts -> 0 with kn
     kp2_sin = np.where(degenerate, 0.0, r2 * r / np.maximum(abs_kn, KAPPA_N_FLOOR))
     return SideFields(sigma, ts, beta, sin_beta, cos_beta, beta_prime, inv_v0, kappa_p, kp2_sin)
+
+
+#: Order of the local inputs that :func:`side_field_derivatives` differentiates by.
+LOCAL_INPUTS = ("tau", "tau_prime", "gamma", "gamma_prime", "gamma_second")
+
+
+@dataclass(frozen=True)
+class SideFieldDerivatives:
+    """Derivatives of a side's fields by the five local inputs, each ``(5, n)``.
+
+    Rows follow :data:`LOCAL_INPUTS`: ``(tau, tau', gamma, gamma', gamma'')``
+    at the same node; every field at a node depends on these alone.
+    """
+
+    beta: np.ndarray
+    inv_v0: np.ndarray
+    kappa_p_sq_sin_beta: np.ndarray
+
+
+def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldDerivatives:
+    """Exact forward-mode derivatives of ``beta``, ``1/v0``, ``kappa_p^2 sin beta``.
+
+    The chain rule through eqs. 3, 7 and 13 as written in :func:`side_fields`
+    (where a floor is active, the floored quantity is held constant).
+    """
+    n = crease.gamma.shape[0]
+    sigma = side.sigma
+    one = np.ones(n)
+    zero = np.zeros(n)
+    # d(input) rows: tau, tau', gamma, gamma', gamma''
+    d_tau, d_taup, d_gam, d_gamp, d_gams = (np.where(np.arange(5)[:, None] == k, one, zero)
+                                            for k in range(5))
+    k, kp = crease.kappa_g, crease.kappa_g_prime
+    half = 0.5 * crease.gamma
+    tan_h = np.tan(half)
+    sec2 = 1.0 / np.cos(half) ** 2
+    kn, knp = crease.kappa_n, crease.kappa_n_prime
+    d_kn = 0.5 * k * sec2 * d_gam
+    d_knp = (0.5 * kp * sec2 * d_gam
+             + 0.5 * k * (sec2 * d_gamp + crease.gamma_prime * sec2 * tan_h * d_gam))
+    ts = side.tau_side
+    tsp = crease.tau_prime + 0.5 * sigma * crease.gamma_second
+    d_ts = d_tau + 0.5 * sigma * d_gamp
+    d_tsp = d_taup + 0.5 * sigma * d_gams
+    r2 = kn * kn + ts * ts
+    degenerate = r2 < 1e-300
+    r2s = np.where(degenerate, 1.0, r2)
+    r = np.sqrt(r2s)
+    d_r2 = 2.0 * kn * d_kn + 2.0 * ts * d_ts
+    d_r = d_r2 / (2.0 * r)
+    sign = np.where(kn >= 0.0, 1.0, -1.0)
+    abs_kn = np.abs(kn)
+    d_sin = sign * d_kn / r - abs_kn * d_r / r2s
+    d_cos = sign * d_ts / r - sign * ts * d_r / r2s
+    d_beta = side.cos_beta * d_sin - side.sin_beta * d_cos
+    numer = ts * knp - tsp * kn
+    d_numer = d_ts * knp + ts * d_knp - d_tsp * kn - tsp * d_kn
+    d_betap = d_numer / r2s - numer * d_r2 / r2s**2
+    sin_floored = side.sin_beta < KAPPA_N_FLOOR
+    sin_safe = np.maximum(side.sin_beta, KAPPA_N_FLOOR)
+    d_inv_v0 = d_betap / sin_safe - np.where(sin_floored, 0.0, side.inv_v0 / sin_safe) * d_sin
+    kn_floored = abs_kn < KAPPA_N_FLOOR
+    kn_safe = np.maximum(abs_kn, KAPPA_N_FLOOR)
+    p = side.kappa_p_sq_sin_beta
+    d_p = 1.5 * r * d_r2 / kn_safe - np.where(kn_floored, 0.0, p * sign / kn_safe) * d_kn
+    mask = np.where(degenerate, 0.0, 1.0)
+    return SideFieldDerivatives(d_beta * mask, d_inv_v0 * mask, d_p * mask)

@@ -11,9 +11,9 @@ Constraints: ``upsilon_exit >= margin`` on every ruling of both sides
 crease (``kappa_g = 0``) the bending integrand behaves like
 ``|tau +- gamma'/2|^3 / |kappa_n|``, whose integral is infinite unless
 ``tau = 0`` and ``gamma' = 0`` there; those two linear conditions are imposed
-as equality constraints (``docs/geometry.md``, inflections). SLSQP, with the objective and
-the constraints evaluated together once per point and their derivatives by
-central differences of those shared evaluations.
+as equality constraints (``docs/geometry.md``, inflections). SLSQP, with the objective, the
+constraints and their exact derivatives (``EnergyModel.evaluate(...,
+gradient=True)``) computed together once per point.
 """
 
 from __future__ import annotations
@@ -49,6 +49,12 @@ class Solution:
     iterations: int
     evaluations: int
     seconds: float
+
+
+@dataclass(frozen=True)
+class _Point:
+    x: np.ndarray
+    ev: Evaluation
 
 
 def _constraints(ev: Evaluation, margin: float) -> np.ndarray:
@@ -112,41 +118,39 @@ def solve(
         return x[:n], x[n:]
 
     x0 = tau_start if mode == "uniform" else np.concatenate([tau_start, gamma_start])
-    cache: dict[bytes, Evaluation] = {}
+    last: list[Evaluation] = []
 
     def at(x: np.ndarray) -> Evaluation:
-        key = np.asarray(x, dtype=float).tobytes()
-        ev = cache.get(key)
-        if ev is None:
-            if len(cache) > 4 * x0.size + 8:
-                cache.clear()
-            ev = cache[key] = model.evaluate(*unpack(x))
+        """One shared evaluation (energy, gradient, constraints) per point."""
+        x = np.asarray(x, dtype=float)
+        if last and np.array_equal(last[0].x, x):
+            return last[0].ev
+        ev = model.evaluate(*unpack(x), gradient=True)
+        last[:] = [_Point(x.copy(), ev)]
         return ev
 
     scale = max(abs(start.total), 1e-12)
-    step = 1e-6
+    size = tau_start.size
+    V = model.matrices[0]
+
+    def select(columns: np.ndarray) -> np.ndarray:
+        """Derivatives by [tau, gamma] coefficients -> by the free variables."""
+        return columns[..., :size] if mode == "uniform" else columns
 
     def objective(x):
         return at(x).total / scale
 
-    def central(x, fn):
-        cols = []
-        for j in range(x.size):
-            h = step * max(1.0, abs(x[j]))
-            xp, xm = x.copy(), x.copy()
-            xp[j] += h
-            xm[j] -= h
-            cols.append((fn(at(xp)) - fn(at(xm))) / (2 * h))
-        return np.stack(cols, axis=-1)
-
     def objective_grad(x):
-        return central(x, lambda ev: np.array(ev.total / scale))
+        return select(at(x).gradient) / scale
 
     def cons(x):
         return _constraints(at(x), margin)
 
     def cons_jac(x):
-        return central(x, lambda ev: _constraints(ev, margin))
+        ev = at(x)
+        gamma_rows = np.concatenate([np.zeros_like(V), V], axis=1)
+        return select(np.concatenate([ev.upsilon_jacobian["left"], ev.upsilon_jacobian["right"],
+                                      gamma_rows, -gamma_rows]))
 
     constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}]
     if model.inflections.size:

@@ -1,0 +1,72 @@
+"""Exact gradients of the energy and of upsilon_exit against central differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from foldopt.crease import FlatCrease, Sheet
+from foldopt.energy import EnergyModel
+
+
+def _constant(value: float):
+    return lambda s: np.full(np.shape(s), float(value))
+
+
+def _sheet(kind: str) -> Sheet:
+    if kind == "circle":
+        crease = FlatCrease.from_curvature(_constant(1.0), _constant(0.0), 0.0, np.pi / 2)
+        return Sheet(crease, _constant(0.6), _constant(0.0), _constant(0.6), _constant(0.0))
+    # a crease whose curvature and widths vary: kappa_g = 0.8 + 0.4 sin(2 s)
+    crease = FlatCrease.from_curvature(lambda s: 0.8 + 0.4 * np.sin(2 * s),
+                                       lambda s: 0.8 * np.cos(2 * s), 0.0, 1.8)
+    return Sheet(crease, lambda s: 0.35 + 0.05 * s, _constant(0.05), lambda s: 0.5 - 0.1 * s,
+                 _constant(-0.1))
+
+
+def _fold(seed: int, tilt: float):
+    rng = np.random.default_rng(seed)
+    decay = (1 + np.arange(7)) ** 2
+    tau = 0.3 * rng.normal(size=7) / decay
+    gamma = 0.3 * rng.normal(size=7) / decay
+    tau[0] += tilt
+    gamma[0] = 1.3
+    return tau, gamma
+
+
+CASES = [("circle", 4, 0.3), ("circle", 5, 0.3), ("circle", 8, 0.3), ("circle", 6, 0.0),
+         ("varying", 4, 0.2), ("varying", 3, -0.2), ("varying", 1, 0.0)]
+
+
+@pytest.mark.parametrize(("kind", "seed", "tilt"), CASES)
+def test_gradient_matches_central_differences(kind, seed, tilt):
+    model = EnergyModel(_sheet(kind), degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
+    tau, gamma = _fold(seed, tilt)
+    ev = model.evaluate(tau, gamma, gradient=True)
+    assert ev.min_upsilon > 0, "the test point must be feasible"
+    x = np.concatenate([tau, gamma])
+    fd = np.zeros_like(x)
+    fd_jac = {side: np.zeros((model.s.size, x.size)) for side in ("left", "right")}
+    for j in range(x.size):
+        h = 1e-6
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        ep, em = model.evaluate(xp[:7], xp[7:]), model.evaluate(xm[:7], xm[7:])
+        fd[j] = (ep.total - em.total) / (2 * h)
+        for side in fd_jac:
+            fd_jac[side][:, j] = (ep.upsilon_exit[side] - em.upsilon_exit[side]) / (2 * h)
+    np.testing.assert_allclose(ev.gradient, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    for side, jac in fd_jac.items():
+        np.testing.assert_allclose(ev.upsilon_jacobian[side], jac, rtol=1e-5,
+                                   atol=1e-6 * np.abs(jac).max())
+
+
+def test_cases_cover_end_exits():
+    """The cases above include rulings that leave through the ends."""
+    counts = 0
+    for kind, seed, tilt in CASES:
+        model = EnergyModel(_sheet(kind), degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
+        ev = model.evaluate(*_fold(seed, tilt))
+        counts += sum(int(np.count_nonzero(e.through)) for e in ev.exits.values())
+    assert counts > 20
