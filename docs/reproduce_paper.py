@@ -1,0 +1,245 @@
+"""Regenerate every paper case, its figures, and the numbers of docs/paper-comparison.md.
+
+    python docs/reproduce_paper.py            # all cases into runs/paper/
+    python docs/reproduce_paper.py --quick    # skip the K / gamma0 sweep and the experiments
+
+Each case is solved with the ``foldopt`` command line (as a user would), the
+K / gamma0 study with ``foldopt sweep``, the figures with ``foldopt plot``.
+The claims of Badger et al. (2019) are then measured from the HDF5 files and
+printed as a markdown table (also written to ``runs/paper/comparison.md``),
+followed by the experiments that explain the differences (basis degree,
+nodes, optimizer tolerance, constraint margin, several starts).
+Finished results are reused; ``--force`` solves everything again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import Progress
+
+from foldopt.store import read_result
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs" / "paper"
+OUT = ROOT / "runs" / "paper"
+CASES = (
+    "sec41_fig05_width090_uniform",
+    "sec41_fig07_width005_uniform",
+    "sec42_fig09_natural",
+    "sec43_fig10_cosine",
+    "sec43_fig11_atan_variable_width",
+    "sec44_turning_angle",
+)
+STUDY = "sec42_K_gamma0_study"
+console = Console(stderr=True)
+
+
+def foldopt(*args: str) -> dict | None:
+    """Run ``python -m foldopt ARGS``; return the parsed JSON summary if asked."""
+    proc = subprocess.run([sys.executable, "-m", "foldopt", *args], capture_output=True,
+                          text=True, cwd=ROOT)
+    if proc.returncode not in (0, 1):
+        raise SystemExit(f"foldopt {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
+    return json.loads(proc.stdout) if "--json" in args else None
+
+
+def solve(case: str, *overrides: str, output: Path | None = None, force: bool = False) -> Path:
+    path = output or OUT / f"{case}.h5"
+    if force or not path.is_file():
+        sets = [x for o in overrides for x in ("--set", o)]
+        foldopt("solve", str(CONFIGS / f"{case}.yaml"), "-o", str(path), "--json", "-q", *sets)
+    return path
+
+
+def planar_deviation(xyz: np.ndarray) -> np.ndarray:
+    centred = xyz - xyz.mean(axis=0)
+    normal = np.linalg.svd(centred)[2][-1]
+    return np.abs(centred @ normal)
+
+
+def claims(study_dir: Path | None) -> list[tuple[str, str, str]]:
+    """(claim, paper, foldopt) rows, measured from the result files."""
+    r = {case: read_result(OUT / f"{case}.h5") for case in CASES}
+    rows = []
+    w09, w005 = r["sec41_fig05_width090_uniform"], r["sec41_fig07_width005_uniform"]
+    rows.append(("Sec. 4.1, Fig. 5: width 0.9, gamma = pi/2 fixed, tau free: bending energy "
+                 "below planar-uniform", "64 %",
+                 f"{100 * w09.reduction:.2f} % ({w09.energy.total:.5f} vs "
+                 f"{w09.baseline.energy.total:.5f})"))
+    rows.append(("Sec. 4.1, Fig. 7: the same at width 0.05", "about 4 %",
+                 f"{100 * w005.reduction:.2f} % ({w005.energy.total:.6f} vs "
+                 f"{w005.baseline.energy.total:.6f})"))
+    for label, res in (("0.9", w09), ("0.05", w005)):
+        f = res.solution.fields
+        dev = planar_deviation(f.crease_xyz)
+        n = len(dev)
+        ends = max(dev[: n // 10].max(), dev[-n // 10:].max())
+        middle = dev[2 * n // 5: 3 * n // 5].max()
+        tau_end = max(abs(f.tau[0]), abs(f.tau[-1]))
+        rows.append((f"Figs. {6 if label == '0.9' else 8}: width {label}: torsion at the ends, "
+                     "crease out of plane (planar deviation)",
+                     "torsion added at the ends; small planar deviation",
+                     f"|tau| {tau_end:.3f} at the ends, {abs(f.tau[n // 2]):.1e} mid; max "
+                     f"deviation {dev.max():.2e} (ends {ends:.2e}, middle {middle:.2e})"))
+    nat = r["sec42_fig09_natural"]
+    rows.append(("Fig. 9: natural quarter circle, width 0.8, K = 50, gamma0 = pi/2",
+                 "non-planar natural fold (figure)",
+                 f"total {nat.energy.total:.5f}, {100 * nat.reduction:.2f} % below planar-uniform;"
+                 f" gamma in [{nat.solution.fields.gamma.min():.3f}, "
+                 f"{nat.solution.fields.gamma.max():.3f}], crease energy "
+                 f"{nat.energy.crease:.4f}"))
+    for side in ("left", "right"):
+        v0 = nat.solution.side(side).v0
+        neg = np.mean(v0 < 0)
+        rows.append((f"Sec. 4.4: natural quarter circle, v0 < 0 on the {side} side",
+                     "v0 < 0 on both sides",
+                     f"v0 < 0 on {100 * neg:.0f} % of the crease"
+                     + ("" if neg == 1 else f"; positive values {v0[v0 > 0].min():.3g} to "
+                        f"{v0[v0 > 0].max():.3g} (far beyond the ruling length "
+                        f"{nat.solution.side(side).v_exit.max():.2f}, i.e. 1/v0 near 0)")))
+    base_left = nat.baseline.left.ruling_energy
+    rows.append(("Fig. 12: ruling energy of the inner (left) surface, planar vs natural",
+                 "reduced significantly",
+                 f"peak {base_left.max():.3f} -> {nat.solution.left.ruling_energy.max():.3f}; "
+                 f"E_B,L {nat.baseline.energy.bending_left:.4f} -> "
+                 f"{nat.energy.bending_left:.4f}"))
+    turn = r["sec44_turning_angle"]
+    v0l = turn.solution.left.v0
+    rows.append(("Sec. 4.4: turning angle > pi forces v0,L > 0 somewhere (arc of 1.25 pi, "
+                 "width 0.5)", "v0,L > 0 somewhere",
+                 f"v0,L > 0 on {100 * np.mean(v0l > 0):.0f} % of the crease "
+                 f"(s in [{turn.solution.fields.s[v0l > 0].min():.2f}, "
+                 f"{turn.solution.fields.s[v0l > 0].max():.2f}])" if np.any(v0l > 0)
+                 else "v0,L < 0 everywhere: NOT reproduced"))
+    cos_r = r["sec43_fig10_cosine"]
+    f = cos_r.solution.fields
+    rows.append(("Fig. 10: kappa_g = cos s on [0, 3 pi], width 0.7, K = 100",
+                 "natural shape, tau and gamma plotted (figure)",
+                 f"{100 * cos_r.reduction:.2f} % below planar-uniform; gamma in "
+                 f"[{f.gamma.min():.3f}, {f.gamma.max():.3f}], |tau| <= {np.abs(f.tau).max():.3f}"
+                 f"; tau = gamma' = 0 imposed at the 3 inflections"))
+    at = r["sec43_fig11_atan_variable_width"]
+    f = at.solution.fields
+    n = len(f.s)
+    rows.append(("Fig. 11: kappa_g = 4 atan s, width 0.1 to 0.7, K = 100",
+                 "highly non-planar; fold angle decreasing near the ends",
+                 f"gamma {f.gamma[0]:.3f} / {f.gamma[n // 2]:.3f} / {f.gamma[-1]:.3f} at start / "
+                 f"middle / end; planar deviation up to "
+                 f"{planar_deviation(f.crease_xyz).max():.3f}; "
+                 f"{100 * at.reduction:.2f} % below planar-uniform"))
+    if study_dir is not None:
+        rows.extend(study_claims(study_dir))
+    return rows
+
+
+def study_claims(study_dir: Path) -> list[tuple[str, str, str]]:
+    results = [read_result(p) for p in sorted(study_dir.glob("*.h5")) if p.name != "sweep.h5"]
+    Ks = sorted({res.K for res in results})
+    g0s = sorted({res.gamma0 for res in results})
+    grid = {(res.K, res.gamma0): res for res in results}
+    rows = []
+    folded = [res for res in results if res.solution.fields.gamma.min() > 0.05]
+    for side in ("left", "right"):
+        spreads = []
+        for group in (results, folded):
+            betas = np.array([res.solution.side(side).beta for res in group])
+            spreads.append(float(np.max(betas.max(axis=0) - betas.min(axis=0))))
+        rows.append((f"Sec. 4.2: spread of beta_{side[0].upper()} over K in [1, 100], gamma0 in "
+                     f"[pi/4, 0.95 pi] ({len(results)} solves)", "at most 0.02 rad",
+                     f"{spreads[0]:.3f} rad over all points; {spreads[1]:.3f} rad over the "
+                     f"{len(folded)} that stay folded (max over s of max - min)"))
+    mean_gamma = np.array([[np.mean(grid[(K, g)].solution.fields.gamma) for g in g0s] for K in Ks])
+    up_in_K = np.all(np.diff(mean_gamma, axis=0) >= -1e-6)
+    up_in_g0 = np.all(np.diff(mean_gamma, axis=1) >= -1e-6)
+    rows.append(("Sec. 4.2: larger K and gamma0 fold more", "mean fold angle grows with both",
+                 f"mean gamma from {mean_gamma.min():.3f} (K = {Ks[0]:g}, gamma0 = pi/4) to "
+                 f"{mean_gamma.max():.3f}; increasing in K at every gamma0: {up_in_K}; in "
+                 f"gamma0 at every K: {up_in_g0}"))
+    flat = [res for res in results if res.solution.fields.gamma.max() < 0.05]
+    where = ", ".join(f"K = {res.K:g} / gamma0 = {res.gamma0 / np.pi:.3g} pi" for res in flat)
+    rows.append(("Sec. 4.2: a natural fold exists over the whole range", "(implicit)",
+                 f"{len(flat)} of {len(results)} points relax to flat (gamma < 0.05): {where}"))
+    return rows
+
+
+def experiments(force: bool) -> list[str]:
+    """The reduction of the two uniform cases against degree, nodes, tolerance, margin, starts."""
+    lines = ["| case | degree | nodes | reduction |", "|---|---|---|---|"]
+    exp = OUT / "experiments"
+    exp.mkdir(parents=True, exist_ok=True)
+    tasks = [(case, d, n) for case in CASES[:2] for d in (2, 4, 6, 8, 10, 12)
+             for n in (32, 64, 128)]
+    with Progress(console=console, transient=True) as bar:
+        job = bar.add_task("convergence in degree and nodes", total=len(tasks))
+        for case, d, n in tasks:
+            path = solve(case, f"basis.degree={d}", f"basis.nodes={n}",
+                         output=exp / f"{case}_d{d}_n{n}.h5", force=force)
+            res = read_result(path)
+            lines.append(f"| {case} | {d} | {n} | {100 * res.reduction:.3f} % |")
+            bar.advance(job)
+    lines += ["", "| case | variant | reduction | optimizer |", "|---|---|---|---|"]
+    variants = [("ftol 1e-14", ("solver.ftol=1e-14",)),
+                ("margin 0", ("solver.margin=0",)),
+                ("margin 0.05", ("solver.margin=0.05",))]
+    rng = np.random.default_rng(2019)
+    for k in range(4):
+        tau = np.round(0.5 * rng.normal(size=7) / (1 + np.arange(7)), 3).tolist()
+        variants.append((f"start tau = {tau}", (f"fold.tau={tau}",)))
+    with Progress(console=console, transient=True) as bar:
+        job = bar.add_task("tolerances, margins, starts", total=2 * len(variants))
+        for case in CASES[:2]:
+            for i, (label, sets) in enumerate(variants):
+                try:
+                    path = solve(case, *sets, output=exp / f"{case}_v{i}.h5", force=force)
+                    res = read_result(path)
+                    lines.append(f"| {case} | {label} | {100 * res.reduction:.3f} % | "
+                                 f"{'converged' if res.converged else 'NOT converged'} |")
+                except SystemExit as exc:
+                    lines.append(f"| {case} | {label} | refused | {str(exc).splitlines()[-1]} |")
+                bar.advance(job)
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the sweep and experiments")
+    parser.add_argument("--force", action="store_true", help="solve again even if present")
+    args = parser.parse_args()
+    OUT.mkdir(parents=True, exist_ok=True)
+    figures = OUT / "figures"
+    with Progress(console=console) as bar:
+        job = bar.add_task("paper cases", total=len(CASES))
+        for case in CASES:
+            bar.update(job, description=f"solving {case}")
+            solve(case, force=args.force)
+            bar.update(job, description=f"plotting {case}")
+            foldopt("plot", str(OUT / f"{case}.h5"), "--out", str(figures))
+            bar.advance(job)
+    study_dir = None
+    if not args.quick:
+        study_dir = OUT / STUDY
+        console.print(f"K / gamma0 study -> {study_dir}")
+        subprocess.run([sys.executable, "-m", "foldopt", "sweep", str(CONFIGS / f"{STUDY}.yaml"),
+                        "--out", str(study_dir)], cwd=ROOT, check=False)
+        subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
+                        str(study_dir / "sweep.h5"), "--out", str(figures)], cwd=ROOT,
+                       check=False)
+    rows = claims(study_dir)
+    table = ["| claim | paper | foldopt |", "|---|---|---|"]
+    table += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    text = "\n".join(table)
+    if not args.quick:
+        text += "\n\n" + "\n".join(experiments(args.force))
+    (OUT / "comparison.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
