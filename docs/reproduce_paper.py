@@ -15,6 +15,7 @@ Finished results are reused; ``--force`` solves everything again.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import subprocess
 import sys
@@ -162,6 +163,23 @@ def study_claims(study_dir: Path) -> list[tuple[str, str, str]]:
                  f"mean gamma from {mean_gamma.min():.3f} (K = {Ks[0]:g}, gamma0 = pi/4) to "
                  f"{mean_gamma.max():.3f}; increasing in K at every gamma0: {up_in_K}; in "
                  f"gamma0 at every K: {up_in_g0}"))
+    # where the printed energies prefer flat: planar-uniform closed form of the
+    # quarter circle, E(gamma) = S tan(gamma/2)^2 + K/2 (pi/2) (cos(gamma/2) - cos(gamma0/2))^2,
+    # S = (pi/2) [-ln(1 - w) + ln(1 + w)]; K* = smallest K whose minimum is not at gamma = 0
+    w = 0.8
+    S = np.pi / 2 * (-np.log(1 - w) + np.log(1 + w))
+    gam = np.linspace(1e-4, np.pi - 1e-3, 20001)
+    thresholds = []
+    for g0 in g0s:
+        for K in np.geomspace(0.01, 1000, 2001):
+            crease = K / 2 * np.pi / 2 * (np.cos(gam / 2) - np.cos(g0 / 2)) ** 2
+            E = S * np.tan(gam / 2) ** 2 + crease
+            if np.argmin(E) > 0:
+                thresholds.append(f"{K:.3g} (gamma0 = {g0 / np.pi:.3g} pi)")
+                break
+    rows.append(("Sec. 4.2: K below which the printed energies make the planar-uniform fold of "
+                 "width 0.8 relax to flat (closed form)", "all K in [1, 100] fold",
+                 "K* = " + ", ".join(thresholds)))
     flat = [res for res in results if res.solution.fields.gamma.max() < 0.05]
     where = ", ".join(f"K = {res.K:g} / gamma0 = {res.gamma0 / np.pi:.3g} pi" for res in flat)
     rows.append(("Sec. 4.2: a natural fold exists over the whole range", "(implicit)",
@@ -188,16 +206,19 @@ def experiments(force: bool) -> list[str]:
     variants = [("ftol 1e-14", ("solver.ftol=1e-14",)),
                 ("margin 0", ("solver.margin=0",)),
                 ("margin 0.05", ("solver.margin=0.05",))]
-    rng = np.random.default_rng(2019)
-    for k in range(4):
-        tau = np.round(0.5 * rng.normal(size=7) / (1 + np.arange(7)), 3).tolist()
-        variants.append((f"start tau = {tau}", (f"fold.tau={tau}",)))
     with Progress(console=console, transient=True) as bar:
-        job = bar.add_task("tolerances, margins, starts", total=2 * len(variants))
-        for case in CASES[:2]:
-            for i, (label, sets) in enumerate(variants):
+        job = bar.add_task("tolerances, margins, starts", total=2 * (len(variants) + 4))
+        for case, scale in zip(CASES[:2], (0.05, 0.5), strict=True):
+            # random torsion starts; the wide sheet tolerates only small ones
+            rng = np.random.default_rng(2019)
+            starts = []
+            for _ in range(4):
+                tau = np.round(scale * rng.normal(size=7) / (1 + np.arange(7)), 3).tolist()
+                starts.append((f"start tau = {tau}", (f"fold.tau={tau}",)))
+            for label, sets in variants + starts:
+                name = hashlib.sha1(repr(sets).encode()).hexdigest()[:10]
                 try:
-                    path = solve(case, *sets, output=exp / f"{case}_v{i}.h5", force=force)
+                    path = solve(case, *sets, output=exp / f"{case}_{name}.h5", force=force)
                     res = read_result(path)
                     lines.append(f"| {case} | {label} | {100 * res.reduction:.3f} % | "
                                  f"{'converged' if res.converged else 'NOT converged'} |")
@@ -231,6 +252,14 @@ def main() -> None:
         subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
                         str(study_dir / "sweep.h5"), "--out", str(figures)], cwd=ROOT,
                        check=False)
+    docs_figures = ROOT / "docs" / "paper-figures"
+    for case in CASES:  # small copies for docs/paper-comparison.md
+        foldopt("plot", str(OUT / f"{case}.h5"), "--out", str(docs_figures), "--dpi", "60",
+                "--figure", "summary", "--figure", "regression", "--figure", "deviation")
+    if study_dir is not None:
+        subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
+                        str(study_dir / "sweep.h5"), "--out", str(docs_figures), "--dpi", "60"],
+                       cwd=ROOT, check=False, capture_output=True)
     rows = claims(study_dir)
     table = ["| claim | paper | foldopt |", "|---|---|---|"]
     table += [f"| {a} | {b} | {c} |" for a, b, c in rows]

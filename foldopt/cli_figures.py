@@ -42,9 +42,15 @@ def plot(
         ),
     ] = None,
 ) -> None:
-    """Draw the figures of one or more results (overlays for two or more)."""
+    """Draw the figures of one or more results (overlays for two or more), or of a sweep.h5."""
     from foldopt.store import ResultFileError
+    from foldopt.sweep import is_sweep_file
 
+    if len(results) == 1 and is_sweep_file(results[0]):
+        from foldopt.cli_sweep import plot_sweep
+
+        plot_sweep(results[0], out_dir=out, fmt=fmt, dpi=dpi)
+        return
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
         raise _fail(f"--format {fmt!r}: use png, svg or pdf")
