@@ -18,7 +18,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from foldopt import __version__, cli_figures
+from foldopt import __version__, cli_figures, cli_sweep
 
 app = typer.Typer(
     name="foldopt",
@@ -171,6 +171,7 @@ def _main(
 
 
 cli_figures.register(app)
+cli_sweep.register(app)
 
 
 def main() -> None:

@@ -444,3 +444,11 @@ def test_yaml_not_a_mapping(tmp_path, text):
 def test_duplicate_keys_refused():
     with pytest.raises(SpecError, match="duplicate key 'K'"):
         spec_from_yaml(FULL.replace("K: 50", "K: 50\n  K: 60"))
+
+
+def test_override_values_are_yaml_1_2_numbers():
+    """'1:30' must not become the YAML 1.1 base-60 integer 90; '1e-3' is a float."""
+    from foldopt.spec import parse_overrides
+
+    assert parse_overrides(["material.K=1:30"]) == [("material.K", "1:30")]
+    assert parse_overrides(["solver.margin=1e-3"]) == [("solver.margin", 0.001)]

@@ -1,0 +1,264 @@
+"""The ``sweep`` and ``plot-sweep`` commands (added to the main app by ``register``).
+
+Exit codes of ``sweep``: 0 every point done and converged; 1 some points
+failed or did not converge (the others are written); 2 bad input (grid
+syntax, unknown key, a point's spec invalid, folder not writable, Dask
+missing or unreachable): nothing solved, nothing written; 128 + the signal
+number when interrupted (Ctrl-C: 130, SIGTERM: 143) after writing every
+finished point.
+"""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+err = Console(stderr=True, highlight=False)
+out = Console(highlight=False)
+
+MAX_FAILURES_SHOWN = 20
+
+
+def _fail(message: str, code: int = 2) -> typer.Exit:
+    err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
+    return typer.Exit(code)
+
+
+def _axes_text(plan) -> str:
+    joiner = " paired with " if plan.zipped else " x "
+    return joiner.join(f"{a.key} ({len(a)})" for a in plan.axes)
+
+
+class _Display:
+    """Progress on stderr: a rich bar on a terminal, one line per point otherwise."""
+
+    def __init__(self, total: int, quiet: bool) -> None:
+        self.total = total
+        self.quiet = quiet
+        self.bar = None
+        self.task = None
+        self.signal = signal.SIGINT
+
+    def __call__(self, event: str, record, report) -> None:
+        from foldopt import sweep as sw
+
+        if self.quiet:
+            return
+        done = sum(r.finished for r in report.records)
+        failed = report.failed
+        if event == "start":
+            todo = self.total - done
+            if err.is_terminal:
+                from rich.progress import (
+                    BarColumn,
+                    MofNCompleteColumn,
+                    Progress,
+                    SpinnerColumn,
+                    TextColumn,
+                    TimeElapsedColumn,
+                    TimeRemainingColumn,
+                )
+
+                self.bar = Progress(
+                    SpinnerColumn(), BarColumn(bar_width=16), MofNCompleteColumn(),
+                    TextColumn("{task.fields[status]}"),
+                    TextColumn("elapsed"), TimeElapsedColumn(),
+                    TextColumn("left"), TimeRemainingColumn(),
+                    console=err, transient=False,
+                )
+                self.task = self.bar.add_task("solving", total=max(todo, 1),
+                                              status=self._status(done, failed, report))
+                self.bar.start()
+            return
+        if event == "finished" and record is not None:
+            if self.bar is not None:
+                self.bar.update(self.task, advance=1,
+                                status=self._status(done, failed, report))
+            else:
+                what = record.status
+                if record.status == sw.FAILED:
+                    what = f"FAILED: {record.message}"
+                elif record.finished:
+                    what = (f"{record.status}, E = {record.energy['total']:.8g}, "
+                            f"reduction {100 * record.reduction:.2f} %")
+                err.print(f"[{done + failed}/{self.total}] {record.point.stem}: {what} "
+                          f"({record.start}; {record.seconds:.2f} s)", soft_wrap=True,
+                          markup=False)
+            return
+        self.stop()
+
+    @staticmethod
+    def _status(done: int, failed: int, report) -> str:
+        text = f"{done} done"
+        if failed:
+            text += f", [red]{failed} failed[/]"
+        if report.warm:
+            text += f", {report.warm} warm"
+        return text
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def _report(report, console: Console) -> None:
+    from foldopt import sweep as sw
+
+    failures = [r for r in report.records if r.status in (sw.FAILED, sw.NOT_CONVERGED)]
+    if failures:
+        table = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
+        table.add_column("point")
+        table.add_column("status")
+        table.add_column("message", overflow="fold")
+        for r in failures[:MAX_FAILURES_SHOWN]:
+            table.add_row(escape(r.point.stem), r.status, escape(r.message))
+        console.print(table)
+        if len(failures) > MAX_FAILURES_SHOWN:
+            console.print(f"... and {len(failures) - MAX_FAILURES_SHOWN} more in "
+                          f"{escape(str(report.out / sw.SUMMARY_FILE))}")
+    n = len(report.records)
+    parts = [f"{report.done} of {n} points done"]
+    if report.resumed:
+        parts.append(f"{report.resumed} kept from before")
+    if report.warm:
+        parts.append(f"{report.warm} warm-started")
+    if report.not_converged:
+        parts.append(f"[bold red]{report.not_converged} not converged[/]")
+    if report.failed:
+        parts.append(f"[bold red]{report.failed} failed[/]")
+    console.print(", ".join(parts) + f" in {report.seconds:.1f} s on {escape(report.executor)}")
+    console.print(f"summary: {report.out / sw.SWEEP_FILE}, {report.out / sw.SUMMARY_FILE}",
+                  markup=False, soft_wrap=True)
+
+
+def sweep(
+    spec_path: Annotated[Path, typer.Argument(
+        metavar="SPEC", help="YAML crease spec (may hold a sweep: section).")],
+    grids: Annotated[list[str] | None, typer.Option(
+        "--grid", metavar="KEY=LIST",
+        help="Sweep a spec key: a comma list (1,10,50) or start:stop:count (pi/4:pi/2:5); "
+             "values may be expressions. Repeatable: the grids form a cartesian product.")] = None,
+    zipped: Annotated[bool, typer.Option(
+        "--zip", help="Pair the grids point by point instead of their product.")] = False,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Folder of the point files and summaries "
+                            "(default runs/<name>-sweep).")] = None,
+    jobs: Annotated[int | None, typer.Option(
+        "--jobs", "-j", min=1, help="Worker processes (default: all cores); with --scheduler "
+                                    "the points in flight (default: the cluster's threads).")
+    ] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", metavar="ADDRESS",
+        help="Run the points on a Dask cluster, e.g. tcp://HOST:8786 "
+             "(pip install 'foldopt[dask]').")] = None,
+    warm: Annotated[bool | None, typer.Option(
+        "--warm/--cold", help="Start each point from its nearest finished neighbour "
+                              "(default) or from the spec's own start.")] = None,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", help="Override a key of the base spec (repeatable).")
+    ] = None,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="Validate and list the points; solve nothing.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+) -> None:
+    """Solve a spec over a grid of parameters; resumable, in parallel or on Dask."""
+    from foldopt import sweep as sw
+
+    try:
+        plan = sw.plan_sweep(spec_path, grids or (), zipped=True if zipped else None,
+                             overrides=overrides or ())
+    except sw.SweepError as exc:
+        raise _fail(str(exc)) from None
+    folder = out_dir or Path(plan.options.get("out") or Path("runs") / f"{plan.name}-sweep")
+    n_jobs = jobs if jobs is not None else plan.options.get("jobs")
+    if n_jobs is not None and (isinstance(n_jobs, bool) or not isinstance(n_jobs, int)
+                               or n_jobs < 1):
+        raise _fail(f"{spec_path}: sweep.jobs: must be an integer >= 1, got {n_jobs!r}")
+    use_warm = warm if warm is not None else plan.options.get("warm", True)
+    if not isinstance(use_warm, bool):
+        raise _fail(f"{spec_path}: sweep.warm: must be true or false, got {use_warm!r}")
+
+    if dry_run:
+        table = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
+        table.add_column("#", justify="right")
+        table.add_column("file")
+        for a in plan.axes:
+            table.add_column(a.key, justify="right")
+        for p in plan.points:
+            table.add_row(str(p.index), p.file,
+                          *(a.labels[i] for a, i in zip(plan.axes, p.coords, strict=True)))
+        out.print(table)
+        out.print(f"{len(plan.points)} points ({_axes_text(plan)}), all specs valid; "
+                  f"would write to {folder}")
+        return
+
+    if not quiet:
+        err.print(f"sweep [bold]{escape(plan.name)}[/]: {len(plan.points)} points, "
+                  f"{escape(_axes_text(plan))}; warm starts {'on' if use_warm else 'off'}; "
+                  f"-> {escape(str(folder))}", soft_wrap=True)
+    display = _Display(len(plan.points), quiet)
+    received = [signal.SIGINT]
+
+    def on_term(signum, frame):
+        received[0] = signal.SIGTERM
+        raise KeyboardInterrupt
+
+    previous = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, on_term)
+    try:
+        report = sw.run_sweep(plan, folder, jobs=n_jobs, scheduler=scheduler,
+                              warm=use_warm, progress=display)
+    except sw.SweepError as exc:
+        display.stop()
+        raise _fail(str(exc)) from None
+    except sw.SweepInterrupted as exc:
+        display.stop()
+        rep = exc.report
+        finished = sum(r.finished for r in rep.records)
+        err.print(f"[bold yellow]interrupted:[/] {finished} of {len(rep.records)} points are "
+                  f"finished and written in {escape(str(rep.out))}; run the same command "
+                  f"again to solve the rest", soft_wrap=True)
+        raise typer.Exit(128 + int(received[0])) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        display.stop()
+    _report(report, err)
+    if not report.ok:
+        raise typer.Exit(1)
+
+
+def plot_sweep(
+    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.h5", help="A sweep summary.")],
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Folder for the figures (default: next to SWEEP.h5).")] = None,
+    fmt: Annotated[str, typer.Option("--format", "-f", help="png, svg or pdf.")] = "png",
+    dpi: Annotated[int, typer.Option("--dpi", min=10, max=2400,
+                                     help="Resolution of PNG figures.")] = 150,
+) -> None:
+    """Draw a sweep: energy, reduction and fold-angle range per axis, heat maps, rulings."""
+    fmt = fmt.lower()
+    if fmt not in ("png", "svg", "pdf"):
+        raise _fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.plots_sweep import plot_sweep_file
+
+    try:
+        written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi)
+    except ValueError as exc:
+        raise _fail(str(exc)) from None
+    except OSError as exc:
+        raise _fail(f"could not write the figures ({exc.strerror or exc})") from None
+    for path in written:
+        typer.echo(str(path))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``sweep`` and ``plot-sweep`` commands to ``app``."""
+    app.command("sweep")(sweep)
+    app.command("plot-sweep")(plot_sweep)

@@ -1,0 +1,187 @@
+"""Figures of a sweep summary (``sweep.h5``; matplotlib, Agg backend).
+
+Only ``foldopt plot-sweep`` (and ``foldopt plot SWEEP.h5``) imports this module.
+
+- :func:`axis_figure`: total energy (with the planar-uniform baseline),
+  reduction and fold-angle range against one axis, one line per value of
+  the other axes (a median and a min-max band when there are many).
+- :func:`heatmap_figure`: the same three quantities over two axes.
+- :func:`rulings_spread_figure`: the ruling angles of every point along the
+  crease, and their spread across the sweep against the paper's 0.02 rad
+  [Badger 2019, quarter circle, K in [1, 100], gamma0 in [pi/4, pi]].
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from foldopt.sweep import SweepData, read_sweep
+
+#: The paper's bound on the spread of the natural ruling angles (rad).
+PAPER_SPREAD = 0.02
+MAX_LINES = 8
+
+QUANTITIES = (
+    ("energy/total", "total energy"),
+    ("reduction", "reduction vs planar-uniform"),
+    ("gamma_range", "fold-angle range max - min (rad)"),
+)
+
+
+def _axis_values(data: SweepData, k: int) -> tuple[np.ndarray, list[str] | None]:
+    _key, numbers, labels = data.axes[k]
+    if numbers is not None:
+        return np.asarray(numbers, dtype=float), None
+    return np.arange(len(labels), dtype=float), list(labels)
+
+
+def _lines(data: SweepData, name: str, k: int) -> list[tuple[str, np.ndarray]]:
+    """The quantity along axis ``k``: one (label, values) per combination of the others."""
+    arr = data.arrays[name]
+    if data.zipped or len(data.axes) == 1:
+        return [("", arr.reshape(-1))]
+    moved = np.moveaxis(arr, k, -1)
+    others = [i for i in range(len(data.axes)) if i != k]
+    rest = moved.reshape(-1, moved.shape[-1])
+    out = []
+    for j, idx in enumerate(np.ndindex(*moved.shape[:-1])):
+        label = ", ".join(f"{data.axes[i][0].rsplit('.', 1)[-1]}={data.axes[i][2][c]}"
+                          for i, c in zip(others, idx, strict=True))
+        out.append((label, rest[j]))
+    return out
+
+
+def axis_figure(data: SweepData, k: int) -> Figure:
+    """Energy, reduction and fold-angle range against axis ``k``."""
+    key = data.axes[k][0]
+    x, ticks = _axis_values(data, k)
+    fig = Figure(figsize=(12, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for ax, (name, title) in zip(axes, QUANTITIES, strict=True):
+        lines = _lines(data, name, k)
+        if len(lines) <= MAX_LINES:
+            for label, y in lines:
+                ax.plot(x, y, "o-", ms=3, label=label or None)
+            if name == "energy/total" and len(lines) == 1:
+                base = _lines(data, "baseline/total", k)[0][1]
+                ax.plot(x, base, "--", color="0.5", label="planar-uniform")
+        else:
+            ys = np.array([y for _, y in lines])
+            with np.errstate(all="ignore"):
+                ax.fill_between(x, np.nanmin(ys, 0), np.nanmax(ys, 0), alpha=0.25,
+                                label=f"min-max over {len(lines)}")
+                ax.plot(x, np.nanmedian(ys, 0), "o-", ms=3, label="median")
+        ax.set_xlabel(key)
+        ax.set_title(title, fontsize=10)
+        if ticks is not None:
+            ax.set_xticks(x, ticks)
+        ax.grid(alpha=0.3)
+    _, labels = axes[0].get_legend_handles_labels()
+    if labels:
+        axes[0].legend(fontsize=7)
+    fig.suptitle(f"{data.name}: against {key}")
+    return fig
+
+
+def heatmap_figure(data: SweepData, i: int = 0, j: int = 1) -> Figure:
+    """The three quantities over axes ``i`` (rows) and ``j`` (columns); others at index 0."""
+    fig = Figure(figsize=(13, 4.2), layout="constrained")
+    axes = fig.subplots(1, 3)
+    ki, kj = data.axes[i][0], data.axes[j][0]
+    note = ""
+    if len(data.axes) > 2:
+        fixed = [f"{data.axes[m][0]}={data.axes[m][2][0]}" for m in range(len(data.axes))
+                 if m not in (i, j)]
+        note = " (" + ", ".join(fixed) + ")"
+    for ax, (name, title) in zip(axes, QUANTITIES, strict=True):
+        arr = data.arrays[name]
+        index = [0] * arr.ndim
+        index[i], index[j] = slice(None), slice(None)
+        grid = arr[tuple(index)]
+        if i > j:
+            grid = grid.T
+        image = ax.imshow(grid, origin="lower", aspect="auto", interpolation="nearest")
+        ax.set_yticks(range(len(data.axes[i][2])), data.axes[i][2], fontsize=7)
+        ax.set_xticks(range(len(data.axes[j][2])), data.axes[j][2], fontsize=7, rotation=45)
+        ax.set_ylabel(ki)
+        ax.set_xlabel(kj)
+        ax.set_title(title, fontsize=10)
+        fig.colorbar(image, ax=ax, shrink=0.85)
+    fig.suptitle(f"{data.name}: {ki} x {kj}{note}")
+    return fig
+
+
+def rulings_spread_figure(data: SweepData) -> Figure:
+    """Ruling angles along the crease over the whole sweep, and their spread."""
+    if data.t is None or data.beta_left is None:
+        raise ValueError("the sweep has no finished point: no ruling angles to draw")
+    t = data.t
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    ax_beta, ax_spread = fig.subplots(1, 2)
+    worst = 0.0
+    for side, beta, color, style in (("left", data.beta_left, "C0", "-"),
+                                     ("right", data.beta_right, "C3", "--")):
+        b = beta.reshape(-1, t.size)
+        b = b[np.all(np.isfinite(b), axis=1)]
+        if not b.size:
+            continue
+        for row in b:
+            ax_beta.plot(t, row, color=color, ls=style, lw=0.6, alpha=0.4)
+        spread = b.max(0) - b.min(0)
+        worst = max(worst, float(spread.max()))
+        ax_beta.plot([], [], color=color, ls=style, label=f"{side} ({len(b)} points)")
+        ax_spread.plot(t, spread, color=color, ls=style,
+                       label=f"{side}: max {spread.max():.3g} rad")
+    ax_spread.axhline(PAPER_SPREAD, color="k", ls="--", lw=1, label="paper: 0.02 rad")
+    ax_beta.set_xlabel("(s - s0) / (s1 - s0)")
+    ax_beta.set_ylabel("ruling angle beta (rad)")
+    ax_beta.set_title("ruling angles of every point", fontsize=10)
+    ax_beta.legend(fontsize=8)
+    ax_spread.set_xlabel("(s - s0) / (s1 - s0)")
+    ax_spread.set_ylabel("max - min over the sweep (rad)")
+    ax_spread.set_title(f"spread across the sweep (largest {worst:.3g} rad)", fontsize=10)
+    ax_spread.legend(fontsize=8)
+    for ax in (ax_beta, ax_spread):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{data.name}: ruling angles")
+    return fig
+
+
+def plot_sweep_file(
+    path: str | os.PathLike,
+    *,
+    out_dir: str | os.PathLike | None = None,
+    fmt: str = "png",
+    dpi: int = 150,
+) -> list[Path]:
+    """Write the figures of ``sweep.h5``: ``sweep_<leaf>``, ``sweep_heatmap`` (two or
+    more grid axes) and ``sweep_rulings``. Raises ``ValueError`` if it is no sweep."""
+    path = Path(path)
+    data = read_sweep(path)
+    folder = Path(out_dir) if out_dir is not None else path.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def save(fig: Figure, stem: str) -> None:
+        target = folder / f"{stem}.{fmt}"
+        fig.savefig(target, format=fmt, dpi=dpi)
+        written.append(target)
+
+    leaves = [key.rsplit(".", 1)[-1] for key, _, _ in data.axes]
+    if len(set(leaves)) < len(leaves):
+        leaves = [key.replace(".", "_") for key, _, _ in data.axes]
+    for k, leaf in enumerate(leaves):
+        save(axis_figure(data, k), f"sweep_{leaf}")
+    if not data.zipped and len(data.axes) >= 2:
+        save(heatmap_figure(data, 0, 1), "sweep_heatmap")
+    if data.t is not None:
+        save(rulings_spread_figure(data), "sweep_rulings")
+    return written

@@ -1,0 +1,318 @@
+"""Tests for ``foldopt sweep``: grids, executors, resume after a kill, failures, plots."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from foldopt import sweep as sw
+from foldopt.cli import app
+from foldopt.store import read_result
+
+# Cheap: a few tenths of a second per point.
+CHEAP = """\
+name: cheap
+crease: {kappa_g: 1, s: [0, pi/2]}
+sheet: {width: 0.5}
+material: {K: 10, gamma0: pi/2}
+fold: {mode: uniform}
+basis: {degree: 2, nodes: 16}
+solver: {grid_points: 41}
+"""
+GRID = ["--grid", "material.gamma0=pi/3,pi/2", "--grid", "sheet.width=0.3:0.5:3"]  # 6 points
+QUANTITIES = ("energy/total", "energy/bending_left", "energy/bending_right",
+              "baseline/energy/total", "reduction", "gamma_min", "gamma_max", "left/beta",
+              "right/beta")
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def spec_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("spec") / "cheap.yaml"
+    path.write_text(CHEAP)
+    return path
+
+
+def sweep(*args: str):
+    return runner.invoke(app, ["sweep", *map(str, args)])
+
+
+def arrays(folder: Path) -> dict[str, np.ndarray]:
+    with h5py.File(folder / "sweep.h5", "r") as f:
+        return {q: f[q][()] for q in QUANTITIES} | {"status": f["status"][()]}
+
+
+def assert_same_minimum(got: dict, ref: dict) -> None:
+    """Equal to the solver's tolerance: ftol on the total; the fields (and the split of
+    the energy between the sides) only to about sqrt(ftol), where the energy is flat."""
+    for q in ("energy/total", "baseline/energy/total", "reduction"):
+        np.testing.assert_allclose(got[q], ref[q], rtol=1e-8, err_msg=q)
+    for q in QUANTITIES:
+        np.testing.assert_allclose(got[q], ref[q], rtol=1e-4, atol=1e-4, err_msg=q)
+
+
+def point_energies(folder: Path) -> dict[str, float]:
+    return {p.name: read_result(p).energy.total for p in sorted(folder.glob("*=*.h5"))}
+
+
+@pytest.fixture(scope="module")
+def serial_cold(spec_file, tmp_path_factory) -> Path:
+    """The reference: the 6-point grid solved serially from the spec's own start."""
+    out = tmp_path_factory.mktemp("serial") / "out"
+    res = sweep(spec_file, *GRID, "--jobs", "1", "--cold", "--out", out)
+    assert res.exit_code == 0, res.output
+    return out
+
+
+# --------------------------------------------------------------------------- grids
+
+
+def test_grid_syntax():
+    a = sw.parse_grid("material.K=1, 10,50")
+    assert a.values == (1, 10, 50) and a.numbers == (1.0, 10.0, 50.0)
+    b = sw.parse_grid("material.gamma0=pi/4:3*pi/4:3")
+    assert b.numbers == pytest.approx((math.pi / 4, math.pi / 2, 3 * math.pi / 4))
+    assert b.labels == ("0.785398", "1.5708", "2.35619")
+    c = sw.parse_grid("crease.kappa_g=1,1/(1 + s**2),atan2(s, 1)")
+    assert c.values == (1, "1/(1 + s**2)", "atan2(s, 1)") and c.numbers is None
+    d = sw.parse_grid("fold.mode=natural,uniform")
+    assert d.labels == ("natural", "uniform")
+    e = sw.parse_grid("crease.s=[0, 1],[0, pi/2]")
+    assert e.values == ([0, 1], [0, "pi/2"])
+    for bad in ("material.K", "material.K=", "material.K=1:2:x", "material.K=1:2:0",
+                "material.K=1,,2", "material.K=1,1", "material.K=1:foo(2):3"):
+        with pytest.raises(sw.SweepError):
+            sw.parse_grid(bad)
+
+
+def test_zip_and_yaml_section(tmp_path):
+    spec = tmp_path / "s.yaml"
+    spec.write_text(CHEAP + "sweep:\n  grid:\n    material.gamma0: [pi/3, pi/2]\n"
+                    "    sheet.width: 0.3:0.4:2\n  zip: true\n")
+    plan = sw.plan_sweep(spec)
+    assert plan.zipped and plan.shape == (2,)
+    assert [p.stem for p in plan.points] == ["gamma0=1.0472_width=0.3", "gamma0=1.5708_width=0.4"]
+    plan = sw.plan_sweep(spec, ["sheet.width=0.2,0.3,0.4"], zipped=False)  # replaces the key
+    assert plan.shape == (2, 3)
+    with pytest.raises(sw.SweepError, match="same number of values"):
+        sw.plan_sweep(spec, ["sheet.width=0.2,0.3,0.4"])
+    spec.write_text(CHEAP + "sweep:\n  gird: {material.K: [1, 2]}\n")
+    with pytest.raises(sw.SweepError, match="did you mean 'grid'"):
+        sw.plan_sweep(spec)
+
+
+@pytest.mark.parametrize(("grid", "message"), [
+    ("material.gama0=1,2", "did you mean 'gamma0'"),
+    ("material.gamma0=pi/4:pi:4", "point material.gamma0=3.14159: material.gamma0: must be in"),
+    ("sheet.width=0.5,-1", "sheet.width: must be > 0"),
+    ("material.K=1:2", "a range is start:stop:count"),
+])
+def test_bad_input_exit_2_nothing_written(spec_file, tmp_path, grid, message):
+    out = tmp_path / "out"
+    res = sweep(spec_file, "--grid", grid, "--out", out)
+    assert res.exit_code == 2
+    assert message in " ".join(res.output.split())
+    assert not out.exists()
+
+
+def test_dask_missing_exit_2(spec_file, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    out = tmp_path / "out"
+    res = sweep(spec_file, *GRID, "--scheduler", "tcp://127.0.0.1:8786", "--out", out)
+    assert res.exit_code == 2
+    assert "pip install 'foldopt[dask]'" in res.output
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------- executors
+
+
+def test_serial_summary_and_files(serial_cold, spec_file):
+    plan = sw.plan_sweep(spec_file, GRID[1::2])
+    files = sorted(p.name for p in serial_cold.glob("*=*.h5"))
+    assert files == sorted(p.file for p in plan.points)
+    for p in plan.points:  # each file is a whole result of that point's spec
+        assert sw.finished_result(p, serial_cold / p.file) is not None
+    with h5py.File(serial_cold / "sweep.h5", "r") as f:
+        assert f.attrs["format"] == "foldopt-sweep" and f.attrs["done"] == 6
+        total = f["energy/total"]
+        assert total.shape == (2, 3)
+        assert total.dims[0][0].name == "/axes/material.gamma0"
+        assert total.dims[1][0].name == "/axes/sheet.width"
+        assert f["left/beta"].shape == (2, 3, 41)
+        assert f["left/beta"].dims[2][0].name == "/t"
+        np.testing.assert_allclose(f["axes/sheet.width"][()], [0.3, 0.4, 0.5])
+    lines = (serial_cold / "summary.csv").read_text().splitlines()
+    assert len(lines) == 7 and lines[0].startswith("index,file,status,start,material.gamma0")
+    assert all(",done,spec," in line for line in lines[1:])
+
+
+def test_jobs_2_and_warm_give_the_same_numbers(serial_cold, spec_file, tmp_path):
+    res = sweep(spec_file, *GRID, "--jobs", "2", "--cold", "--out", tmp_path / "j2")
+    assert res.exit_code == 0, res.output
+    ref, j2 = arrays(serial_cold), arrays(tmp_path / "j2")
+    for q in QUANTITIES:  # the same start: bit for bit
+        np.testing.assert_array_equal(j2[q], ref[q], err_msg=q)
+    res = sweep(spec_file, *GRID, "--jobs", "2", "--out", tmp_path / "warm")
+    assert res.exit_code == 0, res.output
+    assert "warm-started" in res.output
+    assert_same_minimum(arrays(tmp_path / "warm"), ref)  # another start, the same minimum
+
+
+def test_dask_local_cluster_gives_the_same_numbers(serial_cold, spec_file, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        res = sweep(spec_file, *GRID, "--cold", "--scheduler", cluster.scheduler_address,
+                    "--out", tmp_path / "dask")
+    assert res.exit_code == 0, res.output
+    assert "Dask" in res.output
+    ref, got = arrays(serial_cold), arrays(tmp_path / "dask")
+    for q in QUANTITIES:
+        np.testing.assert_array_equal(got[q], ref[q], err_msg=q)
+
+
+# --------------------------------------------------------------------------- resume
+
+
+def _start(spec_file: Path, out: Path, *extra: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "foldopt", "sweep", str(spec_file), *GRID, "--out", str(out),
+           *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+
+
+def _wait_for_points(out: Path, n: int, proc: subprocess.Popen, timeout: float = 60) -> None:
+    end = time.monotonic() + timeout
+    while len(list(out.glob("*=*.h5"))) < n:
+        assert proc.poll() is None, "the sweep ended before it could be interrupted"
+        assert time.monotonic() < end, "no progress"
+        time.sleep(0.02)
+
+
+def _group_gone(pgid: int, timeout: float = 10) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_killed_sweep_resumes_to_the_uninterrupted_numbers(serial_cold, spec_file, tmp_path):
+    out = tmp_path / "killed"
+    proc = _start(spec_file, out, "--jobs", "2", "--cold")
+    _wait_for_points(out, 2, proc)
+    os.kill(proc.pid, signal.SIGKILL)  # no chance to clean up
+    proc.wait(timeout=10)
+    assert _group_gone(proc.pid), "worker processes outlived their killed parent"
+    before = {p.name: p.stat().st_mtime_ns for p in out.glob("*=*.h5")}
+    assert 2 <= len(before) < 6
+    for p in out.glob("*=*.h5"):
+        assert read_result(p).converged  # whole, never half-written
+
+    res = sweep(spec_file, *GRID, "--jobs", "2", "--cold", "--out", out)
+    assert res.exit_code == 0, res.output
+    assert f"{len(before)} kept from before" in res.output
+    for name, mtime in before.items():  # finished points were not solved again
+        assert (out / name).stat().st_mtime_ns == mtime
+    assert point_energies(out) == point_energies(serial_cold)
+    ref, got = arrays(serial_cold), arrays(out)
+    for q in QUANTITIES:
+        np.testing.assert_array_equal(got[q], ref[q], err_msg=q)
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_ctrl_c_writes_summaries_then_resume(serial_cold, spec_file, tmp_path):
+    out = tmp_path / "interrupted"
+    proc = _start(spec_file, out, "--jobs", "1")
+    _wait_for_points(out, 2, proc)
+    os.kill(proc.pid, signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr.decode()
+    assert b"run the same command again" in stderr and b"Traceback" not in stderr
+    with h5py.File(out / "sweep.h5", "r") as f:  # the summary knows what finished
+        done = int(f.attrs["done"])
+    assert 2 <= done == len(list(out.glob("*=*.h5")))
+    res = sweep(spec_file, *GRID, "--jobs", "1", "--out", out)
+    assert res.exit_code == 0, res.output
+    assert_same_minimum(arrays(out), arrays(serial_cold))
+
+
+def test_resume_checks_files_whole_and_of_the_same_spec(serial_cold, spec_file):
+    plan = sw.plan_sweep(spec_file, GRID[1::2])
+    p0, p1 = plan.points[0], plan.points[1]
+    assert sw.finished_result(p0, serial_cold / p0.file) is not None
+    assert sw.finished_result(p1, serial_cold / p0.file) is None  # another point's file
+    other = sw.plan_sweep(spec_file, GRID[1::2], overrides=["solver.maxiter=7"]).points[0]
+    assert sw.finished_result(other, serial_cold / p0.file) is None  # another spec
+    truncated = serial_cold.parent / "truncated.h5"
+    truncated.write_bytes((serial_cold / p0.file).read_bytes()[:5000])
+    assert sw.finished_result(p0, truncated) is None
+
+
+# --------------------------------------------------------------------------- failures
+
+
+def test_failed_point_is_reported_and_the_rest_complete(spec_file, tmp_path):
+    out = tmp_path / "fail"
+    # width 1.2 on a unit circle: the inner edge self-intersects (SheetError at solve time)
+    res = sweep(spec_file, "--grid", "sheet.width=0.3,1.2,0.5", "--jobs", "2", "--out", out)
+    assert res.exit_code == 1, res.output
+    assert "self-intersects" in res.output and "1 failed" in res.output
+    assert sorted(p.name for p in out.glob("*=*.h5")) == ["width=0.3.h5", "width=0.5.h5"]
+    rows = (out / "summary.csv").read_text().splitlines()[1:]
+    assert [r.split(",")[2] for r in rows] == ["done", "failed", "done"]
+    assert "self-intersects" in rows[1]
+    with h5py.File(out / "sweep.h5", "r") as f:
+        assert list(f["status"][()]) == [1, 3, 1]
+        assert np.isnan(f["energy/total"][1]) and "self-intersects" in f["message"][1].decode()
+
+
+def test_warm_start_keeps_the_baseline_and_falls_back_when_infeasible(spec_file):
+    natural = sw.plan_sweep(spec_file, ["material.K=10"], overrides=["fold.mode=natural"])
+    point = natural.points[0]
+    cold = sw.solve_point(point.spec_yaml)
+    assert cold.result is not None and cold.start == "spec"
+    near = {"from": "x", "tau": list(cold.result.solution.tau_coeffs),
+            "gamma": list(cold.result.solution.gamma_coeffs * 1.01)}
+    warm = sw.solve_point(point.spec_yaml, near)
+    assert warm.start == "warm from x"
+    assert warm.result.spec_yaml == point.spec_yaml
+    # the baseline is the planar fold at the spec's start angle, not the neighbour's
+    assert warm.result.baseline.energy == cold.result.baseline.energy
+    assert warm.result.energy.total == pytest.approx(cold.result.energy.total, rel=1e-8)
+    bad = {"from": "y", "gamma": [4.0, 0.0, 0.0]}  # a fold angle past pi
+    fallback = sw.solve_point(point.spec_yaml, bad)
+    assert fallback.start == "spec (warm start from y infeasible)"
+    assert fallback.result.energy.total == cold.result.energy.total
+
+
+# --------------------------------------------------------------------------- plots
+
+
+def test_plot_sweep(serial_cold, tmp_path):
+    res = runner.invoke(app, ["plot-sweep", str(serial_cold / "sweep.h5"), "--out",
+                              str(tmp_path / "fig")])
+    assert res.exit_code == 0, res.output
+    names = sorted(Path(line).name for line in res.output.split())
+    assert names == ["sweep_gamma0.png", "sweep_heatmap.png", "sweep_rulings.png",
+                     "sweep_width.png"]
+    assert all((tmp_path / "fig" / n).stat().st_size > 10_000 for n in names)
+    assert sw.is_sweep_file(serial_cold / "sweep.h5")
+    assert not sw.is_sweep_file(next(serial_cold.glob("*=*.h5")))
+    res = runner.invoke(app, ["plot-sweep", str(next(serial_cold.glob("*=*.h5")))])
+    assert res.exit_code == 2 and "not a foldopt sweep" in res.output
