@@ -7,6 +7,7 @@ coefficients (lowest degree first) to values and exact ``s``-derivatives.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from functools import cached_property
@@ -37,13 +38,18 @@ class LegendreBasis:
         its exact derivative in ``s`` (``V`` times the differentiation matrix).
         """
         V = L.legvander(self.t(np.atleast_1d(s)), self.degree)
+        return [V] + [V @ D for D in self._scaled_derivatives(derivatives)]
+
+    @functools.cache  # noqa: B019 - a handful of (basis, order) pairs per process
+    def _scaled_derivatives(self, derivatives: int) -> tuple[np.ndarray, ...]:
+        """``D^k (2 / (s1 - s0))^k`` for ``k = 1 .. derivatives``."""
         scale = 2.0 / (self.s1 - self.s0)
-        out = [V]
+        out = []
         D = np.eye(self.size)
         for k in range(1, derivatives + 1):
             D = self._derivative_matrix @ D
-            out.append(V @ D * scale**k)
-        return out
+            out.append(D * scale**k)
+        return tuple(out)
 
     @cached_property
     def _derivative_matrix(self) -> np.ndarray:
@@ -61,9 +67,17 @@ class LegendreBasis:
         return L.legval(self.t(s), c)
 
 
+@functools.lru_cache(maxsize=64)
+def _leggauss(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = L.leggauss(nodes)
+    x.flags.writeable = False
+    w.flags.writeable = False
+    return x, w
+
+
 def gauss_legendre(s0: float, s1: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[s0, s1]``."""
-    x, w = L.leggauss(nodes)
+    x, w = _leggauss(nodes)
     half = 0.5 * (s1 - s0)
     return s0 + half * (x + 1.0), half * w
 
@@ -80,6 +94,10 @@ def composite_gauss(
     inner = np.asarray(breaks, dtype=float)
     inner = np.unique(inner[(inner > s0) & (inner < s1)])
     edges = np.concatenate([[s0], inner, [s1]])
+    if per_panel:  # every panel alike: one vectorized map
+        x, w = _leggauss(per_panel)
+        a, half = edges[:-1, None], 0.5 * np.diff(edges)[:, None]
+        return (a + half * (x + 1.0)).ravel(), (half * w).ravel()
     s_all, w_all = [], []
     for a, b in itertools.pairwise(edges):
         n = per_panel or max(8, round(nodes * (b - a) / (s1 - s0)))

@@ -33,12 +33,14 @@ class SheetError(ValueError):
     """A sheet that cannot exist (self-intersecting edge, bad width, ...)."""
 
 
-def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str) -> C.Chebyshev:
+def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str,
+                   max_degree: int | None = None) -> C.Chebyshev | None:
     """Adaptive Chebyshev interpolant of ``func`` on ``[s0, s1]``.
 
     The degree doubles until the trailing coefficients fall below 1e-13 of
     the largest (interpolation round-off grows like degree * eps, so a
-    stricter rule never stops); non-smooth input stops at 8192.
+    stricter rule never stops); non-smooth input stops at 8192 (or, with
+    ``max_degree``, gives ``None`` past that degree).
     """
     degree = 16
     while True:
@@ -50,7 +52,121 @@ def _chebyshev_fit(func: Function, s0: float, s1: float, *, what: str) -> C.Cheb
         tail = coef[-max(4, degree // 8) :]
         if tail.max() <= 1e-13 * scale or degree >= _MAX_DEGREE:
             return series.trim(tol=1e-15 * scale)
+        if max_degree is not None and degree >= max_degree:
+            return None  # (only with max_degree) not resolved by that degree
         degree *= 2
+
+
+#: Cells of a :class:`HermiteTable` are doubled from this ...
+_TABLE_MIN_CELLS = 64
+#: ... up to this; a function the table cannot follow is evaluated exactly instead.
+_TABLE_MAX_CELLS = 16384
+#: Creases whose Chebyshev series is longer than this (not smooth) get no tables.
+_TABLE_MAX_SERIES = 1024
+
+
+class HermiteTable:
+    """Piecewise quintic Hermite interpolant of a few functions on a uniform grid.
+
+    Built from exact values, first and second derivatives at the grid points;
+    evaluating any number of points costs a fixed handful of numpy calls
+    (one gather and one batched product), independent of how the functions
+    were defined. Each cell holds the power-series coefficients of the
+    values and of the first derivatives in the local ``t in [0, 1]``.
+    """
+
+    def __init__(self, s0: float, s1: float, values: np.ndarray, first: np.ndarray,
+                 second: np.ndarray, *, orders: int = 1) -> None:
+        cells = values.shape[0] - 1
+        h = (s1 - s0) / cells
+        p0, p1 = values[:-1], values[1:]
+        d0, d1 = h * first[:-1], h * first[1:]
+        q0, q1 = h * h * second[:-1], h * h * second[1:]
+        dp = p1 - p0
+        c = np.stack([
+            p0, d0, 0.5 * q0,
+            10.0 * dp - 6.0 * d0 - 4.0 * d1 - 0.5 * (3.0 * q0 - q1),
+            -15.0 * dp + 8.0 * d0 + 7.0 * d1 + 0.5 * (3.0 * q0 - 2.0 * q1),
+            6.0 * dp - 3.0 * d0 - 3.0 * d1 - 0.5 * (q0 - q1),
+        ], axis=-1)  # (cells, ncomp, 6)
+        blocks = [c]
+        for _ in range(orders):
+            dc = np.zeros_like(c)
+            dc[..., :5] = blocks[-1][..., 1:] * (np.arange(1, 6) / h)
+            blocks.append(dc)
+        self.s0, self.s1, self.cells = float(s0), float(s1), cells
+        self.inv_h = 1.0 / h
+        self.width = values.shape[1]
+        #: (cells, (orders + 1) ncomp, 6): coefficients of the values, then of the derivatives
+        self.coef = np.ascontiguousarray(np.concatenate(blocks, axis=1))
+        self._powers = np.arange(6)
+
+    def locate(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cell index and the powers ``t**0 .. t**5`` of the local coordinate."""
+        x = (u - self.s0) * self.inv_h
+        i = x.astype(np.intp)
+        np.minimum(i, self.cells - 1, out=i)
+        np.maximum(i, 0, out=i)
+        return i, np.power.outer(x - i, self._powers)
+
+    def __call__(self, u: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Values then derivatives of every component at ``u``: ``(len(u), 2 ncomp)``
+        (``3 ncomp`` for a table built with ``orders=2``: second derivatives last).
+
+        ``rows`` (optional) selects one of several stacked tables per point
+        (a table built with a leading axis, see :meth:`stacked`).
+        """
+        i, powers = self.locate(u)
+        coef = self.coef[i] if rows is None else self.coef[rows, i]
+        return np.matmul(coef, powers[..., None])[..., 0]
+
+    @classmethod
+    def stacked(cls, tables: list[HermiteTable]) -> HermiteTable:
+        """Tables on the same grid, selected per point by ``rows``."""
+        out = object.__new__(cls)
+        out.__dict__.update(tables[0].__dict__)
+        out.coef = np.ascontiguousarray(np.stack([t.coef for t in tables]))
+        return out
+
+
+def build_table(
+    s0: float,
+    s1: float,
+    exact: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]],
+    *,
+    rtol: float = 2e-14,
+    rtol_derivative: float = 1e-12,
+    min_cells: int = _TABLE_MIN_CELLS,
+    orders: int = 1,
+) -> HermiteTable | None:
+    """A :class:`HermiteTable` of ``exact`` accurate to ``rtol`` (values) everywhere.
+
+    ``exact(s)`` returns values, first and second derivatives, each
+    ``(len(s), ncomp)``. The grid is doubled until the table agrees with
+    ``exact`` at the quarter and mid points of every cell to ``rtol`` times
+    the component's scale (derivatives to ``rtol_derivative``); ``None`` if
+    that takes more than :data:`_TABLE_MAX_CELLS` cells (a function that is
+    not smooth enough: callers then evaluate it exactly).
+    """
+    cells = min_cells
+    while cells <= _TABLE_MAX_CELLS:
+        grid = np.linspace(s0, s1, cells + 1)
+        values, first, second = exact(grid)
+        if not (np.all(np.isfinite(values)) and np.all(np.isfinite(first))
+                and np.all(np.isfinite(second))):
+            return None
+        table = HermiteTable(s0, s1, values, first, second, orders=orders)
+        check = (grid[:-1, None] + (grid[1] - grid[0]) * np.array([0.25, 0.5, 0.75])).ravel()
+        v_exact, d_exact, _ = exact(check)
+        got = table(check)
+        n = values.shape[1]
+        scale = np.maximum(1.0, np.abs(values).max(axis=0))
+        d_scale = np.maximum(1.0, np.abs(first).max(axis=0))
+        if (np.all(np.abs(got[:, :n] - v_exact) <= rtol * scale)
+                and np.all(np.abs(got[:, n:2 * n] - d_exact) <= rtol_derivative * d_scale)):
+            return table
+        cells *= 2
+    return None
 
 
 @dataclass(frozen=True)
@@ -137,6 +253,32 @@ class FlatCrease:
                                 s[i + 1], xtol=1e-15, rtol=1e-15))
         return np.unique(np.array(roots, dtype=float))
 
+    @cached_property
+    def table(self) -> HermiteTable | None:
+        """Fast table of ``(theta, x, y)``, their derivatives ``(kappa_g, cos, sin)``
+        and second derivatives (``kappa_g'`` first; only accurate to ~1e-9).
+
+        Quintic Hermite on a uniform grid, built from the Chebyshev series
+        (values and exact derivatives) and checked against them to ~1e-14;
+        ``None`` if the crease is not smooth enough for that.
+        """
+        if len(self.stacked) > _TABLE_MAX_SERIES:
+            return None  # a rough kappa_g: the series is long and no table would pass
+        scale = 2.0 / (self.s1 - self.s0)
+        d1 = C.chebder(self.stacked, axis=0) * scale
+        d2 = C.chebder(d1, axis=0) * scale if len(d1) > 1 else np.zeros((1, 3))
+
+        def exact(s: np.ndarray):
+            t = (2.0 * s - (self.s0 + self.s1)) / (self.s1 - self.s0)
+            return (C.chebval(t, self.stacked).T, C.chebval(t, d1).T, C.chebval(t, d2).T)
+
+        return build_table(self.s0, self.s1, exact, min_cells=self.table_start_cells, orders=2)
+
+    @property
+    def table_start_cells(self) -> int:
+        """First grid of the fast tables: a power of two near twice the series' length."""
+        return max(_TABLE_MIN_CELLS, 1 << int(np.ceil(np.log2(2 * len(self.stacked)))))
+
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``theta(s)`` and ``f(s)`` (shape ``s.shape + (2,)``) in one sweep."""
         s = np.asarray(s, dtype=float)
@@ -192,6 +334,71 @@ class Sheet:
         ends = np.array([self.crease.s0, self.crease.s1])
         f = self.crease.position(ends)
         return {side: np.stack([f, self.edge(side, ends)], axis=1) for side in SIGMA}
+
+    @cached_property
+    def corner_array(self) -> np.ndarray:
+        """:attr:`corners` as one array, ``(2 sides (left, right), 2 ends, 2 points, 2)``."""
+        return np.stack([self.corners[side] for side in SIGMA])
+
+    @cached_property
+    def end_widths(self) -> np.ndarray:
+        """Widths at ``s0`` and ``s1``, ``(2 sides (left, right), 2)``."""
+        ends = np.array([self.crease.s0, self.crease.s1])
+        return np.stack([self.width(side, ends) for side in SIGMA])
+
+    @cached_property
+    def max_width(self) -> float:
+        """Largest width of either side (on a fine sample): a length scale."""
+        s = np.linspace(self.crease.s0, self.crease.s1, 1025)
+        return float(max(np.max(np.abs(self.width(side, s))) for side in SIGMA))
+
+    @cached_property
+    def edge_table(self) -> HermiteTable | None:
+        """Fast table of both free edges: rows 0 (left) and 1 (right) of a stacked table.
+
+        Components ``chi_x, chi_y`` and their derivatives, quintic Hermite on a
+        uniform grid from the exact ``chi``, ``chi'`` and ``chi''`` (``w''``
+        from a Chebyshev fit of ``w'``), checked against them to ~1e-14;
+        ``None`` if an edge is not smooth enough (then it is evaluated exactly).
+        """
+        crease = self.crease
+        if len(crease.stacked) > _TABLE_MAX_SERIES:
+            return None
+        exact = {}
+        for side, sigma in SIGMA.items():
+            prime = self.width_left_prime if side == "left" else self.width_right_prime
+            try:
+                fit = _chebyshev_fit(lambda s, f=prime: np.broadcast_to(
+                    np.asarray(f(s), dtype=float), np.shape(s)), crease.s0, crease.s1,
+                    what=f"sheet.width_{side}'", max_degree=_TABLE_MAX_SERIES)
+            except SheetError:
+                return None
+            if fit is None:  # a rough width: no table would pass
+                return None
+            second = fit.deriv()
+
+            def chi_derivatives(s: np.ndarray, side=side, sigma=sigma, second=second):
+                chi, dchi = self.edge_and_derivative(side, s)
+                theta = crease.theta(s)
+                T = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+                N = np.stack([-T[:, 1], T[:, 0]], axis=-1)
+                w, wp = self.width(side, s), self.width_prime(side, s)
+                k = np.broadcast_to(crease.kappa_g(s), s.shape)
+                kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape)
+                ddchi = ((-sigma * (2.0 * wp * k + w * kp))[:, None] * T
+                         + ((1.0 - sigma * w * k) * k + sigma * second(s))[:, None] * N)
+                return chi, dchi, ddchi
+
+            exact[side] = chi_derivatives
+        cells = crease.table_start_cells
+        while True:  # the same grid for both sides
+            tables = [build_table(crease.s0, crease.s1, exact[side], min_cells=cells)
+                      for side in SIGMA]
+            if any(t is None for t in tables):
+                return None
+            if tables[0].cells == tables[1].cells:
+                return HermiteTable.stacked(tables)
+            cells = max(t.cells for t in tables)
 
     def edge_and_derivative(self, side: str, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``chi(s)`` and ``chi'(s) = (1 - sigma w kappa_g) T + sigma w' N``."""

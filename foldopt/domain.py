@@ -128,6 +128,159 @@ def _segment_hits(origin: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarra
     return np.where(hit, v, np.inf)
 
 
+def edge_points(sheet: Sheet, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``chi`` and ``chi'`` of the edges at ``u``: ``(len(u), 4)`` = x, y, x', y'.
+
+    ``rows`` is 0 (left) or 1 (right) per point. From the sheet's fast table
+    (accurate to ~1e-14) when it has one, else exactly.
+    """
+    table = sheet.edge_table
+    if table is not None:
+        return table(u, rows)
+    out = np.empty((u.size, 4))
+    for k, side in enumerate(SIGMA):
+        mask = rows == k
+        if mask.any():
+            chi, dchi = sheet.edge_and_derivative(side, u[mask])
+            out[mask, :2], out[mask, 2:] = chi, dchi
+    return out
+
+
+@dataclass(frozen=True)
+class FlatExits:
+    """Exits of rulings of both sides at once (``rows``: 0 left, 1 right per ruling)."""
+
+    v_exit: np.ndarray
+    through: np.ndarray
+    u_edge: np.ndarray
+    fallback: np.ndarray
+    dv_dbeta: np.ndarray
+
+    def side(self, k: int, part: slice) -> Exits:
+        """The :class:`Exits` of the rulings ``part`` (all of side ``k``)."""
+        return Exits(self.v_exit[part], self.through[part], self.u_edge[part],
+                     int(np.count_nonzero(self.fallback[part])), self.dv_dbeta[part])
+
+
+def exits_flat(
+    sheet: Sheet,
+    rows: np.ndarray,
+    s: np.ndarray,
+    beta: np.ndarray,
+    theta: np.ndarray,
+    theta_s: np.ndarray,
+    start: np.ndarray,
+) -> FlatExits:
+    """:func:`ruling_exits` for rulings of both sides in one vectorized pass.
+
+    Parameters
+    ----------
+    rows : 0 (left) or 1 (right) per ruling.
+    s, beta, theta : crease point, ruling angle and the tangent angle used for
+        the ruling direction.
+    theta_s, start : the crease's own tangent angle and position ``f(s)``.
+    """
+    crease = sheet.crease
+    s0, s1 = crease.s0, crease.s1
+    sigma = 1.0 - 2.0 * rows
+    angle = theta + sigma * beta
+    ex, ey = np.cos(angle), np.sin(angle)
+    fx, fy = start[:, 0], start[:, 1]
+    min_v = 1e-12 * max(1.0, crease.length)
+
+    # the edge, by Newton on g(u) = cross(chi(u) - f(s), e) from the ruling's own s
+    # (first step: the linearized edge), u clamped to [s0, s1]
+    tol = 1e-12 * max(1.0, crease.length)
+    u = s
+    converged = np.zeros(s.shape, dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        c = edge_points(sheet, rows, u)
+        g = (c[:, 0] - fx) * ey - (c[:, 1] - fy) * ex
+        dg = c[:, 2] * ey - c[:, 3] * ex
+        step = np.where(np.abs(dg) > 1e-300, g / dg, 0.0)
+        u_new = np.minimum(np.maximum(u - step, s0), s1)
+        du = u_new - u
+        converged = np.abs(du) <= tol
+        u = u_new
+        if converged.all():
+            break
+    # chi at the last u: where converged, to second order in the last step
+    # (|du| <= tol), so no new evaluation
+    c = c.copy()
+    c[:, :2] += du[:, None] * c[:, 2:]
+    if not converged.all():
+        c = np.where(converged[:, None], c, edge_points(sheet, rows, u))
+    rel_x, rel_y = c[:, 0] - fx, c[:, 1] - fy
+    g = rel_x * ey - rel_y * ex
+    ok = converged & (np.abs(g) <= 1e-9 * max(1.0, sheet.max_width))
+    v_edge = rel_x * ex + rel_y * ey
+    interior = (u > s0) & (u < s1)
+    edge_ok = ok & (v_edge > min_v) & interior
+    # Newton pinned at an end means the edge is not crossed between the ends;
+    # anything else unsettled is scanned
+    pinned = ok | ~interior
+    retry = ~edge_ok & ~pinned
+    v_edge = np.where(edge_ok, v_edge, np.inf)
+    u = np.where(edge_ok, u, np.nan)
+    tangent = c[:, 2:]
+    e = np.stack([ex, ey], axis=-1)
+    if retry.any():
+        tangent = tangent.copy()
+        for k, side in enumerate(SIGMA):
+            again = retry & (rows == k)
+            if again.any():
+                u_scan, v_scan = _edge_scan(sheet, side, start[again], e[again], min_v)
+                u[again], v_edge[again] = u_scan, v_scan
+                hit = np.isfinite(u_scan)
+                if hit.any():
+                    idx = np.flatnonzero(again)[hit]
+                    tangent[idx] = sheet.edge_and_derivative(side, u_scan[hit])[1]
+
+    # the two straight ends
+    corners = sheet.corner_array[rows]  # (n, 2 ends, 2 points, 2)
+    v_start = _segment_hits(start, e, corners[:, 0, 0], corners[:, 0, 1], min_v)
+    v_end = _segment_hits(start, e, corners[:, 1, 0], corners[:, 1, 1], min_v)
+    through = np.where(v_start < v_edge, EXIT_START, EXIT_EDGE)
+    v_exit = np.minimum(v_edge, v_start)
+    through = np.where(v_end < v_exit, EXIT_END, through)
+    v_exit = np.minimum(v_exit, v_end)
+
+    # a ruling that starts on an end: pointing out of the sheet it has no
+    # length; running along the end segment it is that segment
+    tangential = ex * np.cos(theta_s) + ey * np.sin(theta_s)
+    along_tol = 1e-9
+    first = np.abs(s - s0) <= min_v
+    last = np.abs(s - s1) <= min_v
+    on_start = first & (np.abs(tangential) <= along_tol)
+    on_end = last & (np.abs(tangential) <= along_tol)
+    out_start = first & (tangential < -along_tol)
+    out_end = last & (tangential > along_tol)
+    out = out_start | out_end
+    on = on_start | on_end
+    if on.any() or out.any():
+        widths = sheet.end_widths[rows]
+        v_exit = np.where(out, 0.0, v_exit)
+        v_exit = np.where(on_start, widths[:, 0], np.where(on_end, widths[:, 1], v_exit))
+        through = np.where(out_start, EXIT_START, np.where(out_end, EXIT_END, through))
+        through = np.where(on, EXIT_EDGE, through)  # it meets the edge at the corner
+        u = np.where(on_start, s0, np.where(on_end, s1, u))
+    u = np.where(through == EXIT_EDGE, u, np.nan)
+    # a ray that meets nothing cannot happen in a closed region; keep it finite
+    v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)
+
+    # d v_exit / d beta: the boundary's tangent at each exit point
+    end_tangent = corners[:, :, 1] - corners[:, :, 0]  # (n, 2 ends, 2)
+    tangent = np.where((through == EXIT_START)[:, None], end_tangent[:, 0],
+                       np.where((through == EXIT_END)[:, None], end_tangent[:, 1], tangent))
+    # e_beta = sigma (-e_y, e_x)
+    cross_e = ex * tangent[:, 1] - ey * tangent[:, 0]
+    cross_eb = -sigma * (ey * tangent[:, 1] + ex * tangent[:, 0])
+    dv = -v_exit * cross_eb / cross_e
+    fixed = out | on | ~np.isfinite(dv)
+    dv = np.where(fixed, 0.0, dv)
+    return FlatExits(v_exit, through.astype(np.int8), u, retry, dv)
+
+
 def ruling_exits(
     sheet: Sheet,
     side: str,
@@ -150,73 +303,14 @@ def ruling_exits(
     theta : array, optional
         Tangent angle at ``s`` (computed from the crease if omitted).
     """
-    sigma = SIGMA[side]
-    crease = sheet.crease
+    k = 0 if SIGMA[side] > 0 else 1
     s = np.asarray(s, dtype=float)
-    theta_s, start = crease.evaluate(s)
-    theta = theta_s if theta is None else theta
-    e = ruling_direction(theta, beta, sigma)
-    min_v = 1e-12 * max(1.0, crease.length)
-
-    # the edge, by Newton from the ruling's own s (first step: the linearized edge)
-    u, ok = _edge_newton(sheet, side, start, e, s.copy())
-    v_edge = np.einsum("ij,ij->i", sheet.edge(side, u) - start, e)
-    interior = (u > crease.s0) & (u < crease.s1)
-    edge_ok = ok & (v_edge > min_v) & interior
-    # Newton pinned at an end means the edge is not crossed between the ends;
-    # anything else unsettled is scanned
-    pinned = ok | ~interior
-    retry = ~edge_ok & ~pinned
-    fallbacks = int(retry.sum())
-    v_edge = np.where(edge_ok, v_edge, np.inf)
-    u = np.where(edge_ok, u, np.nan)
-    if fallbacks:
-        u_scan, v_scan = _edge_scan(sheet, side, start[retry], e[retry], min_v)
-        u[retry] = u_scan
-        v_edge[retry] = v_scan
-
-    # the two straight ends
-    corners = sheet.corners[side]
-    v_start = _segment_hits(start, e, corners[0, 0], corners[0, 1], min_v)
-    v_end = _segment_hits(start, e, corners[1, 0], corners[1, 1], min_v)
-
-    candidates = np.stack([v_edge, v_start, v_end])
-    through = np.argmin(candidates, axis=0)
-    v_exit = candidates[through, np.arange(len(s))]
-
-    # a ruling that starts on an end: pointing out of the sheet it has no
-    # length; running along the end segment it is that segment
-    tangential = e[:, 0] * np.cos(theta_s) + e[:, 1] * np.sin(theta_s)
-    along_tol = 1e-9
-    first = np.isclose(s, crease.s0, rtol=0, atol=min_v)
-    last = np.isclose(s, crease.s1, rtol=0, atol=min_v)
-    on_start = first & (np.abs(tangential) <= along_tol)
-    on_end = last & (np.abs(tangential) <= along_tol)
-    out_start = first & (tangential < -along_tol)
-    out_end = last & (tangential > along_tol)
-    width = sheet.width(side, s)
-    v_exit = np.where(out_start | out_end, 0.0, v_exit)
-    v_exit = np.where(on_start | on_end, width, v_exit)
-    through = np.where(out_start, EXIT_START, np.where(out_end, EXIT_END, through))
-    through = np.where(on_start | on_end, EXIT_EDGE, through)  # it meets the edge at the corner
-    u = np.where(on_start, crease.s0, np.where(on_end, crease.s1, u))
-    u = np.where(through == EXIT_EDGE, u, np.nan)
-    # a ray that meets nothing cannot happen in a closed region; keep it finite
-    v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)
-
-    # d v_exit / d beta: the boundary's tangent at each exit point
-    tangent = np.empty_like(e)
-    tangent[:] = corners[0, 1] - corners[0, 0]
-    tangent[through == EXIT_END] = corners[1, 1] - corners[1, 0]
-    at_edge = (through == EXIT_EDGE) & np.isfinite(u)
-    if at_edge.any():
-        tangent[at_edge] = sheet.edge_and_derivative(side, u[at_edge])[1]
-    e_beta = sigma * np.stack([-e[:, 1], e[:, 0]], axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dv = -v_exit * _cross(e_beta, tangent) / _cross(e, tangent)
-    fixed = out_start | out_end | on_start | on_end | ~np.isfinite(dv)
-    dv = np.where(fixed, 0.0, dv)
-    return Exits(v_exit, through.astype(np.int8), u, fallbacks, dv)
+    theta_s, start = sheet.crease.evaluate(s)
+    theta = theta_s if theta is None else np.asarray(theta, dtype=float)
+    rows = np.full(s.shape, k, dtype=np.intp)
+    with np.errstate(all="ignore"):
+        flat = exits_flat(sheet, rows, s, np.asarray(beta, dtype=float), theta, theta_s, start)
+    return flat.side(k, slice(None))
 
 
 def corner_breakpoints(

@@ -18,9 +18,13 @@ gradient=True)``) computed together once per point.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -31,6 +35,48 @@ MODES = ("natural", "uniform", "fixed")
 
 #: Keep ``gamma`` this far inside (0, pi) at the nodes.
 GAMMA_MARGIN = 1e-3
+
+
+@functools.cache
+def _blas_thread_controls() -> tuple[tuple[Callable[[], int], Callable[[int], None]], ...]:
+    """``(get, set)`` thread-count functions of the OpenBLAS that scipy bundles, if any."""
+    import scipy
+
+    controls = []
+    folder = Path(scipy.__file__).resolve().parent.parent / "scipy.libs"
+    for path in sorted(folder.glob("libscipy_openblas*")):
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "scipy_openblas64_", "openblas"):
+            get = getattr(lib, f"{prefix}_get_num_threads", None)
+            put = getattr(lib, f"{prefix}_set_num_threads", None)
+            if get is not None and put is not None:
+                get.restype, get.argtypes = ctypes.c_int, []
+                put.restype, put.argtypes = None, [ctypes.c_int]
+                controls.append((get, put))
+                break
+    return tuple(controls)
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run scipy's bundled OpenBLAS on one thread inside the block.
+
+    SLSQP's subproblems are small dense ones (tens of variables, a few
+    hundred constraints); OpenBLAS threads make each iteration tens of times
+    slower on a busy machine. A no-op where scipy uses another BLAS.
+    """
+    controls = _blas_thread_controls()
+    previous = [get() for get, _ in controls]
+    for _, put in controls:
+        put(1)
+    try:
+        yield
+    finally:
+        for (_, put), count in zip(controls, previous, strict=True):
+            put(count)
 
 
 class InfeasibleStartError(ValueError):
@@ -146,11 +192,13 @@ def solve(
     def cons(x):
         return _constraints(at(x), margin)
 
+    gamma_rows = np.concatenate([np.zeros_like(V), V], axis=1)
+    gamma_rows = np.concatenate([gamma_rows, -gamma_rows])
+
     def cons_jac(x):
         ev = at(x)
-        gamma_rows = np.concatenate([np.zeros_like(V), V], axis=1)
         return select(np.concatenate([ev.upsilon_jacobian["left"], ev.upsilon_jacobian["right"],
-                                      gamma_rows, -gamma_rows]))
+                                      gamma_rows]))
 
     constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}]
     if model.inflections.size:
@@ -166,15 +214,16 @@ def solve(
         if callback is not None:
             callback(iteration[0], at(xk).total)
 
-    res = minimize(
-        objective,
-        x0,
-        jac=objective_grad,
-        method="SLSQP",
-        constraints=constraints,
-        options={"maxiter": maxiter, "ftol": ftol},
-        callback=on_iteration,
-    )
+    with single_threaded_blas():
+        res = minimize(
+            objective,
+            x0,
+            jac=objective_grad,
+            method="SLSQP",
+            constraints=constraints,
+            options={"maxiter": maxiter, "ftol": ftol},
+            callback=on_iteration,
+        )
     tau_c, gamma_c = unpack(np.asarray(res.x, dtype=float))
     final = model.evaluate(tau_c, gamma_c)
     feasible = bool(np.all(_constraints(final, margin) >= -1e-9))

@@ -1,0 +1,162 @@
+"""The fast paths (tables, both sides at once, Newton corner search) against the exact ones."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from foldopt.crease import SIGMA, FlatCrease, Sheet
+from foldopt.domain import corner_breakpoints, exits_flat, ruling_exits
+from foldopt.energy import EnergyModel
+from foldopt.fields import side_fields
+from foldopt.optimize import _blas_thread_controls, single_threaded_blas
+
+
+def _constant(value: float):
+    return lambda s: np.full(np.shape(s), float(value))
+
+
+def _sheets() -> dict[str, Sheet]:
+    circle = FlatCrease.from_curvature(_constant(1.0), _constant(0.0), 0.0, np.pi / 2)
+    varying = FlatCrease.from_curvature(lambda s: 0.8 + 0.4 * np.sin(2 * s),
+                                        lambda s: 0.8 * np.cos(2 * s), 0.0, 1.8)
+    cosine = FlatCrease.from_curvature(np.cos, lambda s: -np.sin(s), 0.0, 3 * np.pi)
+    return {
+        "circle": Sheet(circle, _constant(0.8), _constant(0.0), _constant(0.8), _constant(0.0)),
+        "varying": Sheet(varying, lambda s: 0.35 + 0.05 * s, _constant(0.05),
+                         lambda s: 0.5 - 0.1 * s, _constant(-0.1)),
+        "cosine": Sheet(cosine, lambda s: 0.5 + 0.1 * np.sin(s), lambda s: 0.1 * np.cos(s),
+                        _constant(0.7), _constant(0.0)),
+    }
+
+
+SHEETS = _sheets()
+
+
+def _fold(seed: int, tilt: float):
+    rng = np.random.default_rng(seed)
+    decay = (1 + np.arange(7)) ** 2
+    tau = 0.3 * rng.normal(size=7) / decay
+    gamma = 0.3 * rng.normal(size=7) / decay
+    tau[0] += tilt
+    gamma[0] = 1.3
+    return tau, gamma
+
+
+@pytest.mark.parametrize("name", list(SHEETS))
+def test_tables_match_the_exact_crease_and_edges(name):
+    sheet = SHEETS[name]
+    crease = sheet.crease
+    assert crease.table is not None and sheet.edge_table is not None
+    u = np.random.default_rng(3).uniform(crease.s0, crease.s1, 5000)
+    u[:2] = crease.s0, crease.s1
+    theta, f = crease.evaluate(u)
+    r = crease.table(u)
+    scale = max(1.0, crease.length)
+    np.testing.assert_allclose(r[:, 0], theta, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(r[:, 1:3], f, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(r[:, 3], crease.kappa_g(u), rtol=0, atol=1e-11)
+    for k, side in enumerate(SIGMA):
+        chi, dchi = sheet.edge_and_derivative(side, u)
+        e = sheet.edge_table(u, np.full(u.shape, k))
+        np.testing.assert_allclose(e[:, :2], chi, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(e[:, 2:], dchi, rtol=0, atol=1e-11)
+
+
+def test_rough_width_falls_back_to_exact_evaluation():
+    """A kinked width cannot be tabulated to 1e-14: the edge is then evaluated exactly."""
+    zero = _constant(0.0)
+    crease = FlatCrease.from_curvature(zero, zero, 0.0, 2.0)
+    width = (lambda s: 0.3 + 0.1 * np.abs(np.asarray(s) - 0.7),
+             lambda s: 0.1 * np.sign(np.asarray(s) - 0.7))
+    sheet = Sheet(crease, *width, *width)
+    assert sheet.edge_table is None
+    s = np.linspace(0.05, 1.95, 39)
+    for side in SIGMA:
+        ex = ruling_exits(sheet, side, s, np.full(s.shape, np.pi / 2))
+        np.testing.assert_allclose(ex.v_exit, width[0](s), rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(SHEETS))
+def test_both_sides_at_once_equal_one_side_at_a_time(name):
+    sheet = SHEETS[name]
+    crease = sheet.crease
+    rng = np.random.default_rng(7)
+    s = np.sort(rng.uniform(crease.s0, crease.s1, 40))
+    s[0], s[-1] = crease.s0, crease.s1
+    beta = np.clip(np.pi / 2 + 0.4 * rng.normal(size=(2, s.size)), 0.1, np.pi - 0.1)
+    theta, f = crease.evaluate(s)
+    rows = np.repeat([0, 1], s.size)
+    with np.errstate(all="ignore"):
+        both = exits_flat(sheet, rows, np.tile(s, 2), beta.ravel(), np.tile(theta, 2),
+                          np.tile(theta, 2), np.tile(f, (2, 1)))
+    for k, side in enumerate(SIGMA):
+        one = ruling_exits(sheet, side, s, beta[k])
+        part = both.side(k, slice(k * s.size, (k + 1) * s.size))
+        np.testing.assert_array_equal(part.through, one.through)
+        np.testing.assert_allclose(part.v_exit, one.v_exit, rtol=1e-13, atol=1e-15)
+        # (the tangent is taken before Newton's last step, |du| <= 1e-12; the
+        # batches may stop one step apart)
+        np.testing.assert_allclose(part.dv_dbeta, one.dv_dbeta, rtol=1e-10, atol=1e-12)
+
+
+CASES = [("circle", 4, 0.3), ("circle", 6, 0.0), ("varying", 4, 0.2), ("varying", 1, 0.0),
+         ("varying", 3, -0.2), ("cosine", 2, 0.0)]
+
+
+@pytest.mark.parametrize(("name", "seed", "tilt"), CASES)
+def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
+    """The model's Newton corner search finds the points of corner_breakpoints (Illinois)."""
+    model = EnergyModel(SHEETS[name], degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
+    tau, gamma = _fold(seed, tilt)
+    ev = model.evaluate(tau, gamma)
+    with np.errstate(all="ignore"):
+        cf2 = model.crease_fields_at(np.tile(model.s, 2), tau, gamma)
+        sf2 = side_fields(cf2, model._sigma)
+        ex2 = exits_flat(model.sheet, model._rows, model._s2, sf2.beta, model._theta2,
+                         model._theta_s2, model._start2)
+        fast = model._breakpoints(cf2, sf2, ex2, tau, gamma)
+    total = 0
+    for k, (side, sigma) in enumerate(SIGMA.items()):
+
+        def beta_at(x, sigma=sigma):
+            with np.errstate(all="ignore"):
+                return side_fields(model.crease_fields_at(x, tau, gamma), sigma).beta
+
+        slow = corner_breakpoints(model.sheet, side, model.s, ev.exits[side].through, beta_at)
+        assert fast[k].shape == slow.shape
+        np.testing.assert_allclose(fast[k], slow, rtol=0, atol=1e-9)
+        total += slow.size
+    assert total > 0 or name == "cosine"
+
+
+@pytest.mark.parametrize(("name", "seed", "tilt"), CASES)
+def test_energy_without_tables_is_the_same(name, seed, tilt, monkeypatch):
+    """With the tables switched off (exact evaluation everywhere) nothing changes."""
+    sheet = SHEETS[name]
+    tau, gamma = _fold(seed, tilt)
+    fast = EnergyModel(sheet, degree=6, nodes=48, K=30.0, gamma0=np.pi / 2)
+    ev_fast = fast.evaluate(tau, gamma, gradient=True)
+    exact_sheet = Sheet(FlatCrease(sheet.crease.s0, sheet.crease.s1, sheet.crease.kappa_g,
+                                   sheet.crease.kappa_g_prime, sheet.crease.theta_series,
+                                   sheet.crease.x_series, sheet.crease.y_series),
+                        sheet.width_left, sheet.width_left_prime, sheet.width_right,
+                        sheet.width_right_prime)
+    exact_sheet.crease.__dict__["table"] = None
+    exact_sheet.__dict__["edge_table"] = None
+    exact = EnergyModel(exact_sheet, degree=6, nodes=48, K=30.0, gamma0=np.pi / 2)
+    assert not exact.fast_crease and not exact.fast_edges
+    ev = exact.evaluate(tau, gamma, gradient=True)
+    for side in SIGMA:
+        assert ev_fast.bending[side] == pytest.approx(ev.bending[side], rel=1e-11)
+        np.testing.assert_array_equal(ev_fast.exits[side].through, ev.exits[side].through)
+    np.testing.assert_allclose(ev_fast.gradient, ev.gradient, rtol=1e-9,
+                               atol=1e-10 * np.abs(ev.gradient).max())
+
+
+def test_single_threaded_blas_restores_the_thread_count():
+    controls = _blas_thread_controls()
+    before = [get() for get, _ in controls]
+    with single_threaded_blas():
+        assert all(get() == 1 for get, _ in controls)
+    assert [get() for get, _ in controls] == before
