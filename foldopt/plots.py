@@ -139,7 +139,7 @@ def fields_figure(results: Result | Sequence[Result]) -> Figure:
     if len(rs) == 1:
         fig.suptitle(f"{rs[0].name}: torsion and fold angle along the crease")
     else:
-        fig.suptitle("torsion and fold angle along the crease: " + ", ".join(r.name for r in rs))
+        fig.suptitle("torsion and fold angle along the crease\n" + _names(rs), fontsize="medium")
     return fig
 
 
@@ -445,6 +445,13 @@ def regression_figure(result: Result) -> Figure:
     return fig
 
 
+def _names(results: Sequence[Result]) -> str:
+    """The results' names, wrapped to fit a figure title."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(", ".join(r.name for r in results), 90))
+
+
 def regression_compare_figure(results: Sequence[Result]) -> Figure:
     """v0 and ruling energy of several results, one column per side."""
     rs = _as_list(results)
@@ -481,7 +488,8 @@ def regression_compare_figure(results: Sequence[Result]) -> Figure:
     fig.legend(
         handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize="small"
     )
-    fig.suptitle("edge of regression and ruling energy (dashed: planar-uniform start)")
+    fig.suptitle("edge of regression and ruling energy (dashed: planar-uniform start)\n"
+                 + _names(rs), fontsize="medium")
     return fig
 
 
@@ -522,8 +530,10 @@ def deviation_figure(results: Result | Sequence[Result]) -> Figure:
     lo, hi = ax.get_ylim()
     if hi - lo < 1e-9:
         ax.set_ylim(-0.05, 1.0)
-    title = rs[0].name if single else ", ".join(r.name for r in rs)
-    fig.suptitle(f"{title}: planar deviation of the folded crease")
+    if single:
+        fig.suptitle(f"{rs[0].name}: planar deviation of the folded crease")
+    else:
+        fig.suptitle("planar deviation of the folded crease\n" + _names(rs), fontsize="medium")
     return fig
 
 
