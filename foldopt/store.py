@@ -17,8 +17,10 @@ Layout (``docs/result-format.md``; the names are part of foldopt's contract):
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
+from collections.abc import Iterator
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -80,51 +82,58 @@ def _write_configuration(group: h5py.Group, config: Configuration) -> None:
             g.create_dataset(name, data=getattr(side, name))
 
 
-def write_result(result: Result, path: str | os.PathLike) -> Path:
-    """Write ``result`` to ``path`` atomically (temporary file, then rename).
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary file next to ``path``, renamed onto it if the block succeeds.
 
-    The file is either whole or absent: on any failure the temporary file is
-    removed and the exception propagates.
+    The file at ``path`` is either the old one or the whole new one: on any
+    failure (or interrupt) the temporary file is removed and the exception
+    propagates.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["foldopt_version"] = __version__
-            f.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-            f.attrs["spec_yaml"] = result.spec_yaml
-            f.attrs["name"] = result.name
-            f.attrs["mode"] = result.mode
-            f.attrs["s0"] = result.s0
-            f.attrs["s1"] = result.s1
-            f.attrs["K"] = result.K
-            f.attrs["gamma0"] = result.gamma0
-            f.attrs["numpy_version"] = np.__version__
-            for key, value in result.metadata.items():
-                if key not in f.attrs:
-                    f.attrs[key] = value
-            _write_configuration(f, result.solution)
-            _write_configuration(f.create_group("baseline"), result.baseline)
-            opt = f.create_group("optimizer")
-            rep = result.optimizer
-            opt.attrs["success"] = bool(rep.success)
-            opt.attrs["message"] = str(rep.message)
-            opt.attrs["iterations"] = int(rep.iterations)
-            opt.attrs["evaluations"] = int(rep.evaluations)
-            opt.attrs["seconds"] = float(rep.seconds)
-            opt.attrs["constraint_margin"] = float(rep.constraint_margin)
-            opt.attrs["margin_required"] = float(rep.margin_required)
-            f.attrs["complete"] = True
+        yield Path(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_result(result: Result, path: str | os.PathLike) -> Path:
+    """Write ``result`` to ``path`` atomically (:func:`atomic_path`)."""
+    path = Path(path)
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["foldopt_version"] = __version__
+        f.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        f.attrs["spec_yaml"] = result.spec_yaml
+        f.attrs["name"] = result.name
+        f.attrs["mode"] = result.mode
+        f.attrs["s0"] = result.s0
+        f.attrs["s1"] = result.s1
+        f.attrs["K"] = result.K
+        f.attrs["gamma0"] = result.gamma0
+        f.attrs["numpy_version"] = np.__version__
+        for key, value in result.metadata.items():
+            if key not in f.attrs:
+                f.attrs[key] = value
+        _write_configuration(f, result.solution)
+        _write_configuration(f.create_group("baseline"), result.baseline)
+        opt = f.create_group("optimizer")
+        rep = result.optimizer
+        opt.attrs["success"] = bool(rep.success)
+        opt.attrs["message"] = str(rep.message)
+        opt.attrs["iterations"] = int(rep.iterations)
+        opt.attrs["evaluations"] = int(rep.evaluations)
+        opt.attrs["seconds"] = float(rep.seconds)
+        opt.attrs["constraint_margin"] = float(rep.constraint_margin)
+        opt.attrs["margin_required"] = float(rep.margin_required)
+        f.attrs["complete"] = True
     return path
 
 

@@ -51,6 +51,7 @@ from foldopt import __version__
 from foldopt.expr import ExpressionError, evaluate_constant
 from foldopt.result import Result
 from foldopt.spec import Spec, SpecError, apply_overrides, parse_overrides, parse_spec
+from foldopt.store import atomic_path
 
 SWEEP_FORMAT = "foldopt-sweep"
 SWEEP_FORMAT_VERSION = 1
@@ -754,21 +755,6 @@ class SweepReport:
 
 
 @contextlib.contextmanager
-def _atomic(path: Path, mode: str = "wb"):
-    """A temporary file next to ``path``, renamed onto it when the block succeeds."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-@contextlib.contextmanager
 def _folder_lock(out: Path):
     """Refuse a second sweep writing into the same folder at the same time."""
     try:
@@ -858,7 +844,7 @@ def write_summary_csv(path: Path, plan: SweepPlan, records: Sequence[PointRecord
             num(r.upsilon_min), r.iterations if r.iterations >= 0 else "",
             r.evaluations if r.evaluations >= 0 else "", num(r.seconds), r.message,
         ])
-    with _atomic(path) as tmp:
+    with atomic_path(path) as tmp:
         tmp.write_text(buf.getvalue(), encoding="utf-8")
 
 
@@ -898,7 +884,7 @@ def write_sweep_h5(path: Path, plan: SweepPlan, records: Sequence[PointRecord]) 
                 out[r.point.index] = fn(r)
         return out.reshape(shape)
 
-    with _atomic(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = SWEEP_FORMAT
         f.attrs["format_version"] = SWEEP_FORMAT_VERSION
         f.attrs["foldopt_version"] = __version__
