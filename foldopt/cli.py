@@ -16,9 +16,11 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from foldopt import __version__, cli_figures, cli_sweep
+from foldopt.cli_common import err, fail, out
 
 app = typer.Typer(
     name="foldopt",
@@ -28,13 +30,8 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-out = Console(highlight=False)
-err = Console(stderr=True, highlight=False)
 
 
-def _fail(message: str, code: int = 2) -> typer.Exit:
-    err.print(f"[bold red]error:[/] {message}", soft_wrap=True)
-    return typer.Exit(code)
 
 
 def _check_writable(path: Path) -> None:
@@ -45,10 +42,10 @@ def _check_writable(path: Path) -> None:
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".foldopt-probe-"):
             pass
     except OSError as exc:
-        raise _fail(f"output {path}: cannot write to folder {folder} ({exc.strerror or exc}); "
+        raise fail(f"output {path}: cannot write to folder {folder} ({exc.strerror or exc}); "
                     f"choose another with -o") from None
     if path.is_dir():
-        raise _fail(f"output {path} is a folder; give a file name ending in .h5")
+        raise fail(f"output {path} is a folder; give a file name ending in .h5")
 
 
 def _energy_table(result) -> Table:
@@ -66,16 +63,16 @@ def print_summary(result, output: str, console: Console = out) -> None:
     """The rich summary of a result (``solve`` and ``info`` print the same)."""
     opt = result.optimizer
     status = "[green]converged[/]" if opt.success else "[bold red]NOT converged[/]"
-    console.print(f"[bold]{result.name}[/]  mode [cyan]{result.mode}[/]  "
+    console.print(f"[bold]{escape(result.name)}[/]  mode [cyan]{escape(result.mode)}[/]  "
                   f"K = {result.K:g}  gamma0 = {result.gamma0:.6g}  s in "
-                  f"[{result.s0:.6g}, {result.s1:.6g}]")
+                  + escape(f"[{result.s0:.6g}, {result.s1:.6g}]"))
     console.print(_energy_table(result))
     console.print(f"reduction vs planar-uniform: [bold]{100 * result.reduction:.2f} %[/]")
-    console.print(f"optimizer: {status} ({opt.message}); {opt.iterations} iterations, "
+    console.print(f"optimizer: {status} ({escape(opt.message)}); {opt.iterations} iterations, "
                   f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "
                   f"(required >= {opt.margin_required:g})")
-    console.print(f"output: {output}")
+    console.print(f"output: {escape(output)}")
 
 
 @app.command()
@@ -99,7 +96,7 @@ def solve(
     try:
         spec = load_spec(spec_path, overrides or ())
     except SpecError as exc:
-        raise _fail(f"{spec_path}: {exc}") from None
+        raise fail(f"{spec_path}: {exc}") from None
     path = output if output is not None else Path("runs") / f"{spec.name}.h5"
     _check_writable(path)
 
@@ -118,14 +115,14 @@ def solve(
             status.start()
         result = run(spec, callback=progress)
     except (SheetError, InfeasibleStartError) as exc:
-        raise _fail(f"{spec_path}: {exc}") from None
+        raise fail(f"{spec_path}: {exc}") from None
     finally:
         if status is not None:
             status.stop()
     try:
         write_result(result, path)
     except OSError as exc:
-        raise _fail(f"output {path}: could not write the result ({exc.strerror or exc}); "
+        raise fail(f"output {path}: could not write the result ({exc.strerror or exc}); "
                     f"nothing was written") from None
     if as_json:
         typer.echo(json.dumps(result.summary(str(path))))
@@ -149,7 +146,7 @@ def info(
     try:
         result = read_result(result_path)
     except ResultFileError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     if as_json:
         typer.echo(json.dumps(result.summary(str(result_path))))
     else:

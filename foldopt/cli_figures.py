@@ -12,10 +12,7 @@ from typing import Annotated
 
 import typer
 
-
-def _fail(message: str) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(2)
+from foldopt.cli_common import fail
 
 
 def plot(
@@ -53,17 +50,17 @@ def plot(
         return
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
-        raise _fail(f"--format {fmt!r}: use png, svg or pdf")
+        raise fail(f"--format {fmt!r}: use png, svg or pdf")
     from foldopt.plots import plot_files
 
     try:
         written = plot_files(results, out_dir=out, fmt=fmt, dpi=dpi, figures=figures or None)
     except ResultFileError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     except ValueError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     except OSError as exc:
-        raise _fail(f"could not write the figures ({exc.strerror or exc})") from None
+        raise fail(f"could not write the figures ({exc.strerror or exc})") from None
     for path in written:
         typer.echo(str(path))
 
@@ -100,15 +97,15 @@ def export(
     from foldopt.store import ResultFileError, read_result
 
     if mesh is None and pattern is None and fold is None:
-        raise _fail("nothing to export: give at least one of --mesh, --pattern, --fold")
+        raise fail("nothing to export: give at least one of --mesh, --pattern, --fold")
     if mesh is not None and mesh.suffix.lower() not in ex.MESH_FORMATS:
-        raise _fail(f"--mesh {mesh}: use a .obj, .stl or .ply file name")
+        raise fail(f"--mesh {mesh}: use a .obj, .stl or .ply file name")
     if pattern is not None and pattern.suffix.lower() != ".svg":
-        raise _fail(f"--pattern {pattern}: use a .svg file name")
+        raise fail(f"--pattern {pattern}: use a .svg file name")
     try:
         res = read_result(result)
     except ResultFileError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     hinges = rulings if rulings is not None else ex.HINGE_RULINGS
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ex.CrossingRulingsWarning)
@@ -128,9 +125,9 @@ def _write_exports(ex, res, result, mesh, pattern, fold, unit, segments, rulings
         if fold is not None:
             typer.echo(str(ex.write_fold(res, fold, rulings=hinges)))
     except OSError as exc:
-        raise _fail(f"could not write ({exc.strerror or exc}): {exc.filename or ''}") from None
+        raise fail(f"could not write ({exc.strerror or exc}): {exc.filename or ''}") from None
     except ValueError as exc:
-        raise _fail(f"{result}: {exc}") from None
+        raise fail(f"{result}: {exc}") from None
 
 
 def register(app: typer.Typer) -> None:

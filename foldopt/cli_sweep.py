@@ -19,15 +19,11 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+from foldopt.cli_common import err, fail, out
 
 MAX_FAILURES_SHOWN = 20
 
 
-def _fail(message: str, code: int = 2) -> typer.Exit:
-    err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
-    return typer.Exit(code)
 
 
 def _axes_text(plan) -> str:
@@ -175,15 +171,15 @@ def sweep(
         plan = sw.plan_sweep(spec_path, grids or (), zipped=True if zipped else None,
                              overrides=overrides or ())
     except sw.SweepError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     folder = out_dir or Path(plan.options.get("out") or Path("runs") / f"{plan.name}-sweep")
     n_jobs = jobs if jobs is not None else plan.options.get("jobs")
     if n_jobs is not None and (isinstance(n_jobs, bool) or not isinstance(n_jobs, int)
                                or n_jobs < 1):
-        raise _fail(f"{spec_path}: sweep.jobs: must be an integer >= 1, got {n_jobs!r}")
+        raise fail(f"{spec_path}: sweep.jobs: must be an integer >= 1, got {n_jobs!r}")
     use_warm = warm if warm is not None else plan.options.get("warm", True)
     if not isinstance(use_warm, bool):
-        raise _fail(f"{spec_path}: sweep.warm: must be true or false, got {use_warm!r}")
+        raise fail(f"{spec_path}: sweep.warm: must be true or false, got {use_warm!r}")
 
     if dry_run:
         table = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
@@ -217,7 +213,7 @@ def sweep(
                               warm=use_warm, progress=display)
     except sw.SweepError as exc:
         display.stop()
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     except sw.SweepInterrupted as exc:
         display.stop()
         rep = exc.report
@@ -230,6 +226,9 @@ def sweep(
         signal.signal(signal.SIGTERM, previous)
         display.stop()
     _report(report, err)
+    if report.summary_error:
+        err.print(f"[bold red]error:[/] {escape(report.summary_error)}; every finished point "
+                  f"is written; free space and run the same command again", soft_wrap=True)
     if not report.ok:
         raise typer.Exit(1)
 
@@ -245,15 +244,15 @@ def plot_sweep(
     """Draw a sweep: energy, reduction and fold-angle range per axis, heat maps, rulings."""
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
-        raise _fail(f"--format {fmt!r}: use png, svg or pdf")
+        raise fail(f"--format {fmt!r}: use png, svg or pdf")
     from foldopt.plots_sweep import plot_sweep_file
 
     try:
         written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi)
     except ValueError as exc:
-        raise _fail(str(exc)) from None
+        raise fail(str(exc)) from None
     except OSError as exc:
-        raise _fail(f"could not write the figures ({exc.strerror or exc})") from None
+        raise fail(f"could not write the figures ({exc.strerror or exc})") from None
     for path in written:
         typer.echo(str(path))
 

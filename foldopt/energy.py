@@ -49,11 +49,12 @@ def ruling_length_weight(v_exit: np.ndarray, inv_v0: np.ndarray) -> np.ndarray:
     xc = 1.0 - UPSILON_FLOOR
     small = np.abs(x) < 1e-6
     xs = np.where(small | (x >= xc), 0.5, x)
-    g = np.where(small, 1.0 + x / 2.0 + x * x / 3.0, -np.log1p(-xs) / xs)
-    # h(x) = -log(1 - x) continued past xc by its Taylor polynomial
-    dx = x - xc
-    h = -np.log1p(-xc) + dx / UPSILON_FLOOR + 0.5 * dx * dx / UPSILON_FLOOR**2
-    g = np.where(x >= xc, h / np.where(x == 0, 1.0, x), g)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        g = np.where(small, 1.0 + x / 2.0 + x * x / 3.0, -np.log1p(-xs) / xs)
+        # h(x) = -log(1 - x) continued past xc by its Taylor polynomial
+        dx = x - xc
+        h = -np.log1p(-xc) + dx / UPSILON_FLOOR + 0.5 * dx * dx / UPSILON_FLOOR**2
+        g = np.where(x >= xc, h / np.where(x == 0, 1.0, x), g)
     return v_exit * g
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -345,7 +346,9 @@ def _compile_text(text: str, variables: tuple[str, ...]) -> tuple:
             None,
         )
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        with warnings.catch_warnings():  # e.g. "invalid decimal literal": not for the user
+            warnings.simplefilter("ignore")
+            tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as error:
         message = str(error.msg)
         if "too many nested" in message:

@@ -69,6 +69,7 @@ def configuration(
             sigma=sigma,
             beta=sf.beta,
             v0=sf.v0,
+            inv_v0=sf.inv_v0,
             v_exit=ex.v_exit,
             kappa_p=sf.kappa_p,
             ruling_energy=ruling_energy(sf, ex.v_exit),

@@ -47,7 +47,9 @@ class SideResult:
     ----------
     sigma : +1 on the left, -1 on the right.
     beta : ruling angle in (0, pi), from T towards the side.
-    v0 : signed distance to the edge of regression [eq. 7] (+-inf: cylinder).
+    v0 : signed distance to the edge of regression [eq. 7]; +-inf exactly where
+        ``inv_v0 == 0`` (parallel rulings: a cylinder, no edge of regression).
+    inv_v0 : ``1 / v0 = (sigma kappa_g + beta') / sin(beta)``, always finite.
     v_exit : length of the ruling inside the sheet.
     kappa_p : principal curvature on the crease [eq. 13].
     ruling_energy : bending energy density per unit crease length [eq. 23].
@@ -71,6 +73,7 @@ class SideResult:
     ruling_xy: np.ndarray
     ruling_xyz: np.ndarray
     edge_xy: np.ndarray
+    inv_v0: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import copy
 import difflib
 import math
 import re
+import reprlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,6 +78,30 @@ MAX_GRID_POINTS = 100_001
 CHECK_POINTS = 201
 """Number of points in [s0, s1] on which kappa_g and the widths are checked."""
 
+MAX_SPEC_BYTES = 1_000_000
+"""Largest accepted spec file / text, in bytes (a spec is a few hundred)."""
+MAX_YAML_DEPTH = 40
+"""Deepest accepted nesting of YAML collections (a spec needs 3)."""
+MAX_ABS_S = 1.0e6
+"""Largest accepted ``|s0|``, ``|s1|`` (the problem is nondimensional)."""
+MIN_LENGTH = 1.0e-9
+"""Shortest accepted crease ``s1 - s0``, absolute ..."""
+MIN_RELATIVE_LENGTH = 1.0e-6
+"""... and relative to ``max(|s0|, |s1|)`` (shorter cannot be resolved in float64)."""
+MAX_TURNING = 2000.0
+"""Largest accepted turning of the crease frame over [s0, s1], in radians:
+``max |kappa_g| * (s1 - s0)`` and ``sum |fold.tau coefficients| * (s1 - s0)``.
+(2000 radians are over 300 full turns; the cost of a solve grows with it.)"""
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxlist = 4
+_REPR.maxtuple = 4
+_REPR.maxdict = 4
+_REPR.maxset = 4
+_REPR.maxstring = 30
+_REPR.maxother = 30
+
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,99}", re.ASCII)
 
 
@@ -100,7 +125,8 @@ class SpecError(ValueError):
     """
 
     def __init__(self, key: str, problem: str) -> None:
-        super().__init__(f"{key}: {problem}" if key else problem)
+        shown = key if key.isprintable() else repr(key)  # control characters, visibly
+        super().__init__(f"{shown}: {problem}" if key else problem)
         self.key = key
         self.problem = problem
 
@@ -321,9 +347,12 @@ def _describe(value: Any) -> str:
     if isinstance(value, Mapping):
         return "a mapping"
     if isinstance(value, (list, tuple)):
-        text = repr(list(value))
+        # bounded: a YAML alias bomb is a small document but an exponential repr()
+        text = _REPR.repr(list(value))
         return f"a list {text if len(text) <= 40 else text[:37] + '...'}"
-    if isinstance(value, (int, float)):
+    if isinstance(value, int):
+        return repr(value) if abs(value) < 10**30 else "a very large integer"
+    if isinstance(value, float):
         return repr(value)
     return type(value).__name__
 
@@ -485,6 +514,20 @@ def _parse_crease(section: Mapping) -> CreaseSpec:
         raise SpecError(
             "crease.s", f"the end must be greater than the start, got [{_show(s0)}, {_show(s1)}]"
         )
+    if max(abs(s0), abs(s1)) > MAX_ABS_S:
+        raise SpecError(
+            "crease.s",
+            f"|s0| and |s1| must be at most {MAX_ABS_S:g} (the problem is nondimensional; "
+            f"rescale it), got [{_show(s0)}, {_show(s1)}]",
+        )
+    shortest = max(MIN_LENGTH, MIN_RELATIVE_LENGTH * max(abs(s0), abs(s1)))
+    if s1 - s0 < shortest:
+        raise SpecError(
+            "crease.s",
+            f"the crease is too short to resolve: s1 - s0 = {_show(s1 - s0)}, at least "
+            f"{_show(shortest)} here (>= {MIN_LENGTH:g} and >= {MIN_RELATIVE_LENGTH:g} x "
+            f"max(|s0|, |s1|)); rescale the problem or shift s towards 0",
+        )
     return CreaseSpec(kappa_g=kappa_g, s0=s0, s1=s1)
 
 
@@ -629,6 +672,21 @@ def parse_spec(mapping: Mapping, *, default_name: str = "foldopt") -> Spec:
     step = (crease.s1 - crease.s0) / (CHECK_POINTS - 1)
     grid = [crease.s0 + i * step for i in range(CHECK_POINTS - 1)] + [crease.s1]
     _check_on_crease(crease.kappa_g, "crease.kappa_g", grid, positive=False)
+    length = crease.s1 - crease.s0
+    turning = max(abs(v) for v in crease.kappa_g(grid).tolist()) * length
+    if turning > MAX_TURNING:
+        raise SpecError(
+            "crease.kappa_g",
+            f"the crease turns by up to {_show(turning)} radians from s0 to s1 "
+            f"(max |kappa_g| x (s1 - s0)); at most {MAX_TURNING:g} are accepted",
+        )
+    twist = sum(abs(c) for c in fold.tau) * length
+    if twist > MAX_TURNING:
+        raise SpecError(
+            "fold.tau",
+            f"the torsion turns the crease's frame by up to {_show(twist)} radians from s0 "
+            f"to s1 (sum |coefficients| x (s1 - s0)); at most {MAX_TURNING:g} are accepted",
+        )
     if sheet.width_left == sheet.width_right and "width" in sections["sheet"]:
         _check_on_crease(sheet.width_left, "sheet.width", grid, positive=True)
     else:
@@ -663,6 +721,15 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 ):
                     continue
                 key = self.construct_object(key_node)
+                try:
+                    hash(key)
+                except TypeError:  # e.g. "!!set kappa_g:" makes the key a set
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping",
+                        node.start_mark,
+                        "found unhashable key",
+                        key_node.start_mark,
+                    ) from None
                 if key in seen:
                     raise yaml.constructor.ConstructorError(
                         "while constructing a mapping",
@@ -691,14 +758,50 @@ _UniqueKeyLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+def _yaml_depth_check(text: str, where: str) -> None:
+    """Refuse deeply nested YAML before composing it (PyYAML composes recursively).
+
+    The event parser is iterative, so this is safe for any nesting.
+    """
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_YAML_DEPTH:
+                mark = event.start_mark
+                raise SpecError(
+                    "",
+                    f"{where}: YAML nested too deeply at line {mark.line + 1}, column "
+                    f"{mark.column + 1} (more than {MAX_YAML_DEPTH} levels)",
+                )
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+
+
 def _yaml_load(text: str, where: str) -> Any:
+    if len(text) > MAX_SPEC_BYTES:
+        raise SpecError(
+            "", f"{where}: too large ({len(text)} characters, at most {MAX_SPEC_BYTES})"
+        )
     try:
+        _yaml_depth_check(text, where)
         return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        problem = getattr(error, "problem", None) or str(error)
+        problem = " ".join(str(getattr(error, "problem", None) or error).split())
         position = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise SpecError("", f"{where}: YAML syntax error{position}: {problem}") from None
+    except SpecError:
+        raise
+    except RecursionError:
+        raise SpecError("", f"{where}: YAML nested too deeply") from None
+    except ValueError as error:  # e.g. an integer of more than 4300 digits
+        problem = _short_text(str(error))
+        raise SpecError("", f"{where}: YAML value not readable: {problem}") from None
+
+
+def _short_text(text: str, limit: int = 120) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def parse_overrides(items: Sequence[str]) -> list[tuple[str, Any]]:
@@ -866,7 +969,17 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> Spec:
     """
     file = Path(path)
     try:
-        text = file.read_text(encoding="utf-8")
+        if not file.is_file():  # a folder, a FIFO, /dev/zero, ... (is_file follows links)
+            if not file.exists():
+                raise FileNotFoundError(2, "No such file or directory")
+            raise SpecError("", f"cannot read spec file '{file}': not a regular file")
+        with open(file, "rb") as handle:
+            data = handle.read(MAX_SPEC_BYTES + 1)
+        if len(data) > MAX_SPEC_BYTES:
+            raise SpecError(
+                "", f"cannot read spec file '{file}': larger than {MAX_SPEC_BYTES} bytes"
+            )
+        text = data.decode("utf-8")
     except OSError as error:
         reason = error.strerror or str(error)
         raise SpecError("", f"cannot read spec file '{file}': {reason}") from None

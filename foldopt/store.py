@@ -18,6 +18,7 @@ Layout (``docs/result-format.md``; the names are part of foldopt's contract):
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import tempfile
 from collections.abc import Iterator
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import scipy
 
 from foldopt import __version__
 from foldopt.result import (
@@ -44,6 +46,7 @@ _FIELD_NAMES = ("s", "tau", "gamma", "kappa_g", "kappa_n", "crease_xy", "crease_
 _SIDE_ARRAYS = (
     "beta",
     "v0",
+    "inv_v0",
     "v_exit",
     "kappa_p",
     "ruling_energy",
@@ -103,10 +106,28 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
+@contextlib.contextmanager
+def atomic_hdf5(path: str | os.PathLike) -> Iterator[h5py.File]:
+    """An HDF5 file built in memory, written to ``path`` atomically if the block succeeds.
+
+    HDF5 itself never writes to the disk here: the finished file is one plain
+    ``write()`` into a temporary file (:func:`atomic_path`). A full disk or an
+    I/O error is then an ordinary ``OSError`` with nothing left behind, where
+    HDF5 writing a file directly can fail messily on close (on a full disk it
+    has been seen to crash the interpreter).
+    """
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        yield f
+    data = buffer.getbuffer()
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+
+
 def write_result(result: Result, path: str | os.PathLike) -> Path:
-    """Write ``result`` to ``path`` atomically (:func:`atomic_path`)."""
+    """Write ``result`` to ``path`` atomically (:func:`atomic_hdf5`)."""
     path = Path(path)
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(path) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["foldopt_version"] = __version__
@@ -119,6 +140,7 @@ def write_result(result: Result, path: str | os.PathLike) -> Path:
         f.attrs["K"] = result.K
         f.attrs["gamma0"] = result.gamma0
         f.attrs["numpy_version"] = np.__version__
+        f.attrs["scipy_version"] = scipy.__version__
         for key, value in result.metadata.items():
             if key not in f.attrs:
                 f.attrs[key] = value
@@ -161,6 +183,21 @@ def _read_configuration(group: h5py.Group) -> Configuration:
     )
 
 
+def _check_grid(config: Configuration, where: str) -> None:
+    """Every field and side array has one row per point of the 1-D ``s`` grid."""
+    s = np.asarray(config.fields.s)
+    if s.ndim != 1 or s.dtype.kind != "f" or s.size < 2:
+        raise ValueError(f"{where}fields/s is not a 1-D float grid (shape {s.shape})")
+    arrays = [(f"fields/{name}", getattr(config.fields, name)) for name in _FIELD_NAMES]
+    for side_name in ("left", "right"):
+        side = config.side(side_name)
+        arrays += [(f"{side_name}/{name}", getattr(side, name)) for name in _SIDE_ARRAYS]
+    for name, array in arrays:
+        shape = np.shape(array)
+        if not shape or shape[0] != s.size:
+            raise ValueError(f"{where}{name} has shape {shape}, expected {s.size} rows")
+
+
 def read_result(path: str | os.PathLike) -> Result:
     """Read a result file, refusing anything but ``foldopt-result`` v1.
 
@@ -171,30 +208,48 @@ def read_result(path: str | os.PathLike) -> Result:
         format version, or incomplete; the message says which.
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ResultFileError(f"{path}: no such file")
+    if not path.is_file():
+        raise ResultFileError(f"{path}: not a regular file")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
         raise ResultFileError(f"{path}: not an HDF5 file or truncated ({exc})") from None
     with f:
-        fmt = _str(f.attrs.get("format", ""))
+        try:
+            fmt = _str(f.attrs.get("format", ""))
+        except (KeyError, OSError, TypeError, ValueError, RuntimeError):
+            fmt = "<unreadable>"
         if fmt != FORMAT:
             raise ResultFileError(
                 f"{path}: not a foldopt result (format attribute {fmt!r}, expected {FORMAT!r})"
             )
-        version = f.attrs.get("format_version")
-        if version is None or int(version) != FORMAT_VERSION:
+        try:
+            version = f.attrs.get("format_version")
+        except (KeyError, OSError, TypeError, ValueError, RuntimeError):
+            version = "<unreadable>"
+        if (
+            isinstance(version, (bool, np.bool_))
+            or not isinstance(version, (int, np.integer))
+            or int(version) != FORMAT_VERSION
+        ):
+            shown = version if isinstance(version, (int, np.integer, float, str)) else "?"
             raise ResultFileError(
-                f"{path}: format_version {version} is not supported; this foldopt "
+                f"{path}: format_version {shown} is not supported; this foldopt "
                 f"({__version__}) reads format_version {FORMAT_VERSION}"
             )
         try:
             solution = _read_configuration(f)
             baseline = _read_configuration(f["baseline"])
+            _check_grid(solution, "")
+            _check_grid(baseline, "baseline/")
             o = f["optimizer"].attrs
+            success = o["success"]
+            if not isinstance(success, (bool, np.bool_)):
+                raise TypeError(f"optimizer/success is {type(success).__name__}, not a bool")
             report = OptimizerReport(
-                success=bool(o["success"]),
+                success=bool(success),
                 message=_str(o["message"]),
                 iterations=int(o["iterations"]),
                 evaluations=int(o["evaluations"]),
@@ -218,5 +273,6 @@ def read_result(path: str | os.PathLike) -> Result:
                 spec_yaml=_str(f.attrs["spec_yaml"]),
                 metadata=metadata,
             )
-        except (KeyError, OSError, TypeError, ValueError) as exc:
+        except (KeyError, OSError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+            # RuntimeError: h5py on a soft-link loop; ValueError includes UnicodeDecodeError
             raise ResultFileError(f"{path}: incomplete or damaged foldopt result ({exc})") from None

@@ -51,7 +51,7 @@ from foldopt import __version__
 from foldopt.expr import ExpressionError, evaluate_constant
 from foldopt.result import Result
 from foldopt.spec import Spec, SpecError, apply_overrides, parse_overrides, parse_spec
-from foldopt.store import atomic_path
+from foldopt.store import atomic_hdf5, atomic_path
 
 SWEEP_FORMAT = "foldopt-sweep"
 SWEEP_FORMAT_VERSION = 1
@@ -720,6 +720,8 @@ class SweepReport:
     executor: str
     seconds: float
     interrupted: bool = False
+    #: why ``sweep.h5`` / ``summary.csv`` could not be written (a full disk ...)
+    summary_error: str = ""
 
     def count(self, status: str) -> int:
         return sum(r.status == status for r in self.records)
@@ -746,7 +748,8 @@ class SweepReport:
 
     @property
     def ok(self) -> bool:
-        return not self.interrupted and self.done == len(self.records)
+        return (not self.interrupted and not self.summary_error
+                and self.done == len(self.records))
 
 
 # --------------------------------------------------------------------------------------
@@ -884,7 +887,7 @@ def write_sweep_h5(path: Path, plan: SweepPlan, records: Sequence[PointRecord]) 
                 out[r.point.index] = fn(r)
         return out.reshape(shape)
 
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(path) as f:
         f.attrs["format"] = SWEEP_FORMAT
         f.attrs["format_version"] = SWEEP_FORMAT_VERSION
         f.attrs["foldopt_version"] = __version__
@@ -1131,8 +1134,15 @@ def run_sweep(
         def write_summaries(force: bool = False) -> None:
             now = time.perf_counter()
             if force or now - last_write[0] >= summary_interval:
-                write_sweep_h5(out / SWEEP_FILE, plan, records)
-                write_summary_csv(out / SUMMARY_FILE, plan, records)
+                try:
+                    write_sweep_h5(out / SWEEP_FILE, plan, records)
+                    write_summary_csv(out / SUMMARY_FILE, plan, records)
+                except OSError as exc:  # the points are safe; say so at the end
+                    report.summary_error = (f"could not write the summaries {SWEEP_FILE} / "
+                                            f"{SUMMARY_FILE} in {out} "
+                                            f"({exc.strerror or exc})")
+                else:
+                    report.summary_error = ""
                 last_write[0] = time.perf_counter()
 
         def emit(event: str, record: PointRecord | None) -> None:

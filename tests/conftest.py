@@ -64,6 +64,7 @@ def _quarter_circle_configuration(
             sigma=sigma,
             beta=np.full(n, math.pi / 2),
             v0=v0,
+            inv_v0=1.0 / v0,
             v_exit=v_exit,
             kappa_p=kappa_p,
             ruling_energy=kappa_p**2 * length,
