@@ -96,7 +96,8 @@ def solve(
     try:
         spec = load_spec(spec_path, overrides or ())
     except SpecError as exc:
-        raise fail(f"{spec_path}: {exc}") from None
+        text = str(exc)  # file-level problems already name the file
+        raise fail(text if text.startswith(str(spec_path)) else f"{spec_path}: {text}") from None
     path = output if output is not None else Path("runs") / f"{spec.name}.h5"
     _check_writable(path)
 
