@@ -32,8 +32,11 @@ RTOL = 1e-6
 
 @pytest.mark.parametrize("row", _rows(), ids=lambda row: row["case"])
 def test_paper_case_energies(row, tmp_path):
-    spec = ROOT / "configs" / "paper" / f"{row['case']}.yaml"
-    result = CliRunner().invoke(app, ["solve", str(spec), "--json", "-o", str(tmp_path / "r.h5")])
+    case, _, overrides = row["case"].partition("|")
+    spec = ROOT / "configs" / "paper" / f"{case}.yaml"
+    sets = [x for item in overrides.split(";") if item for x in ("--set", item)]
+    result = CliRunner().invoke(app, ["solve", str(spec), "--json", "-o", str(tmp_path / "r.h5"),
+                                      *sets])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["optimizer"]["success"]
