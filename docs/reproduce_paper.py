@@ -25,7 +25,7 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
-from foldopt.store import read_result
+from foldopt.store import ResultFileError, read_result
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs" / "paper"
@@ -51,9 +51,18 @@ def foldopt(*args: str) -> dict | None:
     return json.loads(proc.stdout) if "--json" in args else None
 
 
+def _readable(path: Path) -> bool:
+    """A whole result file of this foldopt's format (else it is solved again)."""
+    try:
+        read_result(path)
+    except ResultFileError:
+        return False
+    return True
+
+
 def solve(case: str, *overrides: str, output: Path | None = None, force: bool = False) -> Path:
     path = output or OUT / f"{case}.h5"
-    if force or not path.is_file():
+    if force or not _readable(path):
         sets = [x for o in overrides for x in ("--set", o)]
         foldopt("solve", str(CONFIGS / f"{case}.yaml"), "-o", str(path), "--json", "-q", *sets)
     return path
@@ -84,7 +93,7 @@ def claims(study_dir: Path | None) -> list[tuple[str, str, str]]:
         ends = max(dev[: n // 10].max(), dev[-n // 10:].max())
         middle = dev[2 * n // 5: 3 * n // 5].max()
         tau_end = max(abs(f.tau[0]), abs(f.tau[-1]))
-        rows.append((f"Figs. {6 if label == '0.9' else 8}: width {label}: torsion at the ends, "
+        rows.append((f"Fig. {6 if label == '0.9' else 8}: width {label}: torsion at the ends, "
                      "crease out of plane (planar deviation)",
                      "torsion added at the ends; small planar deviation",
                      f"|tau| {tau_end:.3f} at the ends, {abs(f.tau[n // 2]):.1e} mid; max "
