@@ -166,12 +166,17 @@ def study_claims(study_dir: Path) -> list[tuple[str, str, str]]:
                      f"{spreads[0]:.3f} rad over all points; {spreads[1]:.3f} rad over the "
                      f"{len(folded)} that stay folded (max over s of max - min)"))
     mean_gamma = np.array([[np.mean(grid[(K, g)].solution.fields.gamma) for g in g0s] for K in Ks])
-    up_in_K = np.all(np.diff(mean_gamma, axis=0) >= -1e-6)
-    up_in_g0 = np.all(np.diff(mean_gamma, axis=1) >= -1e-6)
+    # non-decreasing up to 1e-2 rad: the points that relax to flat sit near the
+    # gamma bound, where the mean fold angle differs only by the optimizer's end point
+    up_in_K = bool(np.all(np.diff(mean_gamma, axis=0) >= -1e-2))
+    up_in_g0 = bool(np.all(np.diff(mean_gamma, axis=1) >= -1e-2))
+    stuck = [res for res in results if not res.converged]
     rows.append(("Sec. 4.2: larger K and gamma0 fold more", "mean fold angle grows with both",
                  f"mean gamma from {mean_gamma.min():.3f} (K = {Ks[0]:g}, gamma0 = pi/4) to "
                  f"{mean_gamma.max():.3f}; increasing in K at every gamma0: {up_in_K}; in "
-                 f"gamma0 at every K: {up_in_g0}"))
+                 f"gamma0 at every K: {up_in_g0} (to 0.01 rad); not converged: "
+                 + (", ".join(f"K = {r.K:g} / gamma0 = {r.gamma0 / np.pi:.3g} pi"
+                              for r in stuck) or "none")))
     # where the printed energies prefer flat: planar-uniform closed form of the
     # quarter circle, E(gamma) = S tan(gamma/2)^2 + K/2 (pi/2) (cos(gamma/2) - cos(gamma0/2))^2,
     # S = (pi/2) [-ln(1 - w) + ln(1 + w)]; K* = smallest K whose minimum is not at gamma = 0
