@@ -118,6 +118,9 @@ def export(
 
 def _write_exports(ex, res, result, mesh, pattern, fold, unit, segments, rulings, hinges) -> None:
     try:
+        for path in (mesh, pattern, fold):  # like solve and plot: make the folders
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
         if mesh is not None:
             typer.echo(str(ex.write_mesh(res, mesh, rulings=rulings, segments=segments).path))
         if pattern is not None:

@@ -317,7 +317,8 @@ def figures_app() -> typer.Typer:
 
 
 def test_export_command(tmp_path, figures_app, synthetic_quarter_circle_h5):
-    mesh, svg, fold = tmp_path / "m.obj", tmp_path / "p.svg", tmp_path / "p.fold"
+    # the folders are made, as solve and plot make theirs
+    mesh, svg, fold = tmp_path / "a" / "m.obj", tmp_path / "b" / "p.svg", tmp_path / "p.fold"
     res = CliRunner().invoke(
         figures_app,
         ["export", str(synthetic_quarter_circle_h5), "--mesh", str(mesh), "--pattern",
