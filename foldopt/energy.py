@@ -24,6 +24,7 @@ from foldopt.fields import (
     CreaseFields,
     SideFields,
     crease_fields,
+    crease_fields_from_values,
     side_field_derivatives,
     side_fields,
 )
@@ -303,24 +304,12 @@ class EnergyModel:
                      coeffs: np.ndarray):
         """``cos beta``, ``sin beta`` and ``beta'`` from the Legendre rows ``V`` at some points.
 
-        The formulas of :func:`foldopt.fields.side_fields`, lean: ``coeffs``
-        maps ``V`` to ``(tau, tau', gamma, gamma', gamma'')`` in one product.
+        :func:`foldopt.fields.side_fields` at points given by their Legendre
+        rows ``V``: ``coeffs`` maps ``V`` to ``(tau, tau', gamma, gamma', gamma'')``
+        in one product.
         """
-        tau, tau_p, gam, gam_p, gam_s = (V @ coeffs).T
-        half = 0.5 * gam
-        tan_half = np.tan(half)
-        kn = k * tan_half
-        knp = kp * tan_half + k * 0.5 * gam_p / np.cos(half) ** 2
-        ts = tau + 0.5 * sigma * gam_p
-        tsp = tau_p + 0.5 * sigma * gam_s
-        r2 = kn * kn + ts * ts
-        degenerate = r2 < 1e-300
-        r2 = np.where(degenerate, 1.0, r2)
-        r = np.sqrt(r2)
-        sin_b = np.where(degenerate, 1.0, np.abs(kn) / r)
-        cos_b = np.where(degenerate, 0.0, np.where(kn >= 0.0, ts, -ts) / r)
-        beta_p = np.where(degenerate, 0.0, (ts * knp - tsp * kn) / r2)
-        return cos_b, sin_b, beta_p
+        sf = side_fields(crease_fields_from_values(k, kp, *(V @ coeffs).T), sigma)
+        return sf.cos_beta, sf.sin_beta, sf.beta_prime
 
     def _breakpoints(self, cf2: CreaseFields, sf2: SideFields, ex2: FlatExits,
                      tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> list[np.ndarray]:

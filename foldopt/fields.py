@@ -81,11 +81,22 @@ def crease_fields(
         Legendre coefficients (lowest degree first).
     """
     V, V1, V2 = matrices[:3]
-    tau = V @ tau_coeffs
-    tau_prime = V1 @ tau_coeffs
-    gamma = V @ gamma_coeffs
-    gamma_prime = V1 @ gamma_coeffs
-    gamma_second = V2 @ gamma_coeffs
+    return crease_fields_from_values(
+        kappa_g, kappa_g_prime, V @ tau_coeffs, V1 @ tau_coeffs, V @ gamma_coeffs,
+        V1 @ gamma_coeffs, V2 @ gamma_coeffs,
+    )
+
+
+def crease_fields_from_values(
+    kappa_g: np.ndarray,
+    kappa_g_prime: np.ndarray,
+    tau: np.ndarray,
+    tau_prime: np.ndarray,
+    gamma: np.ndarray,
+    gamma_prime: np.ndarray,
+    gamma_second: np.ndarray,
+) -> CreaseFields:
+    """The crease fields from the values of ``tau``, ``gamma`` and their derivatives."""
     half = 0.5 * gamma
     tan_half = np.tan(half)
     kappa_n = kappa_g * tan_half
@@ -96,8 +107,11 @@ def crease_fields(
     )
 
 
-def side_fields(crease: CreaseFields, sigma: int) -> SideFields:
-    """Ruling angle, ``1 / v0`` and ``kappa_p`` on one side [eqs. 3, 7, 13]."""
+def side_fields(crease: CreaseFields, sigma: int | np.ndarray) -> SideFields:
+    """Ruling angle, ``1 / v0`` and ``kappa_p`` on one side [eqs. 3, 7, 13].
+
+    ``sigma`` may also be an array (one side per point).
+    """
     kn = crease.kappa_n
     ts = crease.tau + 0.5 * sigma * crease.gamma_prime
     ts_prime = crease.tau_prime + 0.5 * sigma * crease.gamma_second
