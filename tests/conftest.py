@@ -195,3 +195,15 @@ def real_small_result(real_small_result_h5):
     from foldopt.store import read_result
 
     return read_result(real_small_result_h5)
+
+
+def cheap_spec(mode: str) -> dict:
+    """A quarter-circle spec that solves in a few tenths of a second (a fresh dict)."""
+    return {
+        "crease": {"kappa_g": 1, "s": [0, "pi/2"]},
+        "sheet": {"width": 0.5},
+        "material": {"K": 20, "gamma0": "pi/2"},
+        "fold": {"mode": mode},
+        "basis": {"degree": 2, "nodes": 16},
+        "solver": {"grid_points": 41},
+    }

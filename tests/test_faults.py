@@ -33,6 +33,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
+from conftest import cheap_spec
 from typer.testing import CliRunner
 
 from foldopt.cli import app
@@ -42,14 +43,7 @@ SCALE = max(1, int(os.environ.get("FOLDOPT_ROBUSTNESS_SCALE", "1")))
 TALLY: Counter = Counter()
 RNG = random.Random(int(os.environ.get("FOLDOPT_ROBUSTNESS_SEED", "20240607")))
 
-SPEC = {
-    "crease": {"kappa_g": 1, "s": [0, "pi/2"]},
-    "sheet": {"width": 0.5},
-    "material": {"K": 20, "gamma0": "pi/2"},
-    "fold": {"mode": "natural"},
-    "basis": {"degree": 2, "nodes": 16},
-    "solver": {"grid_points": 41},
-}
+SPEC = cheap_spec("natural")
 GRID = "material.K=1,5,10,20,50,100"
 SIGNALS = (signal.SIGKILL, signal.SIGINT, signal.SIGTERM)
 

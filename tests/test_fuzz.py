@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import cheap_spec
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -72,14 +73,7 @@ def _write_tally():
 #: Anything the loader or compiler takes longer than this on is a failure.
 FAST = 2.0
 
-BASE = {
-    "crease": {"kappa_g": 1, "s": [0, "pi/2"]},
-    "sheet": {"width": 0.5},
-    "material": {"K": 20, "gamma0": "pi/2"},
-    "fold": {"mode": "uniform"},
-    "basis": {"degree": 2, "nodes": 16},
-    "solver": {"grid_points": 41},
-}
+BASE = cheap_spec("uniform")
 
 
 def _dotted_keys() -> list[str]:

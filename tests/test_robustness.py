@@ -19,19 +19,13 @@ import h5py
 import numpy as np
 import pytest
 import yaml
+from conftest import cheap_spec
 from typer.testing import CliRunner
 
 from foldopt.cli import app
 from foldopt.store import read_result
 
-BASE = {
-    "crease": {"kappa_g": 1, "s": [0, "pi/2"]},
-    "sheet": {"width": 0.5},
-    "material": {"K": 20, "gamma0": "pi/2"},
-    "fold": {"mode": "uniform"},
-    "basis": {"degree": 2, "nodes": 16},
-    "solver": {"grid_points": 41},
-}
+BASE = cheap_spec("uniform")
 
 _x, _ = np.polynomial.legendre.leggauss(16)
 NODE = float((_x[9] + 1) / 2 * (math.pi / 2))  # a quadrature node of the base spec
