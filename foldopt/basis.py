@@ -37,8 +37,30 @@ class LegendreBasis:
         ``V @ c`` is the series with coefficients ``c`` at ``s``; ``V' @ c``
         its exact derivative in ``s`` (``V`` times the differentiation matrix).
         """
-        V = L.legvander(self.t(np.atleast_1d(s)), self.degree)
+        V = self.vander(np.atleast_1d(s))
         return [V] + [V @ D for D in self._scaled_derivatives(derivatives)]
+
+    def vander(self, s: np.ndarray) -> np.ndarray:
+        """``V``, ``(len(s), size)``: ``P_j(t(s))`` by the three-term recurrence.
+
+        The same numbers as ``numpy.polynomial.legendre.legvander`` with a
+        fraction of its call overhead (this runs several times per energy
+        evaluation): ``P_j = ((2j - 1) t P_(j-1) - (j - 1) P_(j-2)) / j``.
+        """
+        t = 2.0 * (np.asarray(s, dtype=float) - self.s0) / (self.s1 - self.s0) - 1.0
+        V = np.empty((self.size, t.size))
+        V[0] = 1.0
+        if self.size > 1:
+            V[1] = t
+        for j in range(2, self.size):
+            V[j] = ((2 * j - 1) * t * V[j - 1] - (j - 1) * V[j - 2]) / j
+        return V.T
+
+    def local_coefficients(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> np.ndarray:
+        """``(size, 5)``: ``V @`` it gives ``tau, tau', gamma, gamma', gamma''`` at once."""
+        D1, D2 = self._scaled_derivatives(2)
+        return np.stack([tau_coeffs, D1 @ tau_coeffs, gamma_coeffs, D1 @ gamma_coeffs,
+                         D2 @ gamma_coeffs], axis=1)
 
     @functools.cache  # noqa: B019 - a handful of (basis, order) pairs per process
     def _scaled_derivatives(self, derivatives: int) -> tuple[np.ndarray, ...]:

@@ -117,8 +117,15 @@ class HermiteTable:
         (a table built with a leading axis, see :meth:`stacked`).
         """
         i, powers = self.locate(u)
-        coef = self.coef[i] if rows is None else self.coef[rows, i]
+        if rows is not None:  # one flat gather (faster than indexing two axes)
+            i = i + rows * self.cells
+        coef = np.take(self._flat, i, axis=0)
         return np.matmul(coef, powers[..., None])[..., 0]
+
+    @property
+    def _flat(self) -> np.ndarray:
+        """``coef`` with any leading table axis folded into the cell axis."""
+        return self.coef.reshape(-1, *self.coef.shape[-2:])
 
     @classmethod
     def stacked(cls, tables: list[HermiteTable]) -> HermiteTable:

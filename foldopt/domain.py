@@ -189,23 +189,29 @@ def exits_flat(
     min_v = 1e-12 * max(1.0, crease.length)
 
     # the edge, by Newton on g(u) = cross(chi(u) - f(s), e) from the ruling's own s
-    # (first step: the linearized edge), u clamped to [s0, s1]
-    tol = 1e-12 * max(1.0, crease.length)
+    # (first step: the linearized edge), u clamped to [s0, s1]. Done when every
+    # step is below tol, or once the largest step is below `settle` and fell by
+    # 100x or more on the last step (quadratic convergence: the error left is
+    # ~(step)^2 / scale, below 1e-15)
+    scale = max(1.0, crease.length)
+    tol, settle = 1e-12 * scale, 1e-9 * scale
+    offset = fx * ey - fy * ex  # cross(f(s), e)
     u = s
-    converged = np.zeros(s.shape, dtype=bool)
+    largest = np.inf
     for _ in range(_NEWTON_STEPS):
         c = edge_points(sheet, rows, u)
-        g = (c[:, 0] - fx) * ey - (c[:, 1] - fy) * ex
+        g = c[:, 0] * ey - c[:, 1] * ex - offset
         dg = c[:, 2] * ey - c[:, 3] * ex
-        step = np.where(np.abs(dg) > 1e-300, g / dg, 0.0)
+        step = np.divide(g, dg, out=np.zeros_like(g), where=dg != 0.0)
         u_new = np.minimum(np.maximum(u - step, s0), s1)
         du = u_new - u
-        converged = np.abs(du) <= tol
         u = u_new
-        if converged.all():
+        previous, largest = largest, float(np.max(np.abs(du)))
+        if largest <= tol or (largest <= settle and largest <= 0.01 * previous):
             break
+    converged = np.abs(du) <= (settle if largest <= settle else tol)
     # chi at the last u: where converged, to second order in the last step
-    # (|du| <= tol), so no new evaluation
+    # (|du| <= settle), so no new evaluation
     c = c.copy()
     c[:, :2] += du[:, None] * c[:, 2:]
     if not converged.all():

@@ -12,10 +12,10 @@ Bending of one side, with the inner integral over the ruling in closed form
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-from numpy.polynomial.legendre import legvander
 
 from foldopt.basis import LegendreBasis, composite_gauss
 from foldopt.crease import SIGMA, Sheet
@@ -25,6 +25,7 @@ from foldopt.fields import (
     SideFields,
     crease_fields,
     crease_fields_from_values,
+    local_input_derivatives,
     side_field_derivatives,
     side_fields,
 )
@@ -104,6 +105,9 @@ class Evaluation:
     crease_energy: float
     gradient: np.ndarray | None = None
     upsilon_jacobian: dict[str, np.ndarray] = field(default_factory=dict)
+    #: per side, where the bending quadrature was split (rulings through a corner
+    #: or grazing the edge; the inflections are split at always)
+    breakpoints: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -114,13 +118,37 @@ class Evaluation:
         return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
 
 
+@dataclass(frozen=True)
+class QuadraturePoints:
+    """The crease points one evaluation works on, both sides stacked.
+
+    First the ``2 nodes`` constraint nodes (left, then right), then the
+    crease ends of each side (left ``s0, s1``, right ``s0, s1``; weight 0),
+    then the panel nodes of the sides whose bending quadrature is split at
+    breakpoints. ``weights`` are the bending quadrature weights: a split
+    side's nodes carry 0 and its panel nodes carry the composite rule.
+    Everything is evaluated on all points in one vectorized pass.
+    """
+
+    s: np.ndarray
+    rows: np.ndarray
+    sigma: np.ndarray
+    weights: np.ndarray
+    vander: np.ndarray
+    kappa_g: np.ndarray
+    kappa_g_prime: np.ndarray
+    theta: np.ndarray
+    theta_s: np.ndarray
+    start: np.ndarray
+
+
 class EnergyModel:
     """The energy of a sheet as a function of the coefficients.
 
     What does not change between evaluations (flat crease at the nodes,
     basis matrices, quadrature weights, the fast tables of the crease and
-    the edges) is computed once here. Both sides are evaluated together:
-    the per-node arrays are the left side's nodes followed by the right's.
+    the edges) is computed once here. Both sides are evaluated together
+    (see :class:`QuadraturePoints`).
 
     Parameters
     ----------
@@ -161,37 +189,48 @@ class EnergyModel:
         self.gamma0 = float(gamma0)
         self.crease_energy = bool(crease_energy)
         self.evaluations = 0
-        # both sides stacked: rows 0 (left) then 1 (right)
         n = self.s.size
         self._n = n
-        self._rows = np.repeat(np.arange(2), n)
-        self._sigma = 1.0 - 2.0 * self._rows
-        self._s2 = np.tile(self.s, 2)
-        self._weights2 = np.tile(self.weights, 2)
-        self._matrices2 = [np.vstack([m, m]) for m in self.matrices]
-        self._kappa_g2 = np.tile(self.kappa_g, 2)
-        self._kappa_g_prime2 = np.tile(np.asarray(self.kappa_g_prime, dtype=float), 2)
-        theta_s, start = crease.evaluate(self.s)
-        self._theta2 = np.tile(self.theta, 2)
-        self._theta_s2 = np.tile(theta_s, 2)
-        self._start2 = np.tile(start, (2, 1))
-        # the crease at its ends, for the corner search
+        # the base points: nodes of both sides, then the ends of both sides
         ends = np.array([crease.s0, crease.s1])
+        theta_s, start = crease.evaluate(self.s)
         theta_e, start_e = crease.evaluate(ends)
-        self._ends_matrices = self.basis.matrices(ends)
-        self._ends_kappa = np.broadcast_to(crease.kappa_g(ends), ends.shape).astype(float)
-        self._ends_kappa_prime = np.broadcast_to(crease.kappa_g_prime(ends),
-                                                 ends.shape).astype(float)
-        # per side: [s0, nodes, s1] for the brackets of the corner search
+        ends_matrices = self.basis.matrices(ends)
+        kappa_e = np.broadcast_to(crease.kappa_g(ends), ends.shape).astype(float)
+        kappa_prime_e = np.broadcast_to(crease.kappa_g_prime(ends), ends.shape).astype(float)
+        rows = np.concatenate([np.repeat([0, 1], n), [0, 0, 1, 1]])
+        self._base = QuadraturePoints(
+            s=np.concatenate([self.s, self.s, ends, ends]),
+            rows=rows,
+            sigma=1.0 - 2.0 * rows,
+            weights=np.concatenate([self.weights, self.weights, np.zeros(4)]),
+            vander=np.vstack([self.matrices[0]] * 2 + [ends_matrices[0]] * 2),
+            kappa_g=np.concatenate([self.kappa_g, self.kappa_g, kappa_e, kappa_e]),
+            kappa_g_prime=np.concatenate([np.asarray(self.kappa_g_prime, dtype=float)] * 2
+                                         + [kappa_prime_e] * 2),
+            theta=np.concatenate([self.theta, self.theta, theta_e, theta_e]),
+            theta_s=np.concatenate([theta_s, theta_s, theta_e, theta_e]),
+            start=np.concatenate([start, start, start_e, start_e]),
+        )
+        self._matrices2 = [np.vstack([m, m]) for m in self.matrices]
+        # per side, [s0, nodes, s1] as indices into the base points, for the corner search
+        self._ext_index = np.stack([np.concatenate([[2 * n + 2 * k], k * n + np.arange(n),
+                                                    [2 * n + 2 * k + 1]]) for k in range(2)])
         self._ext_s = np.concatenate([[crease.s0], self.s, [crease.s1]])
-        self._ext_theta = np.concatenate([[theta_e[0]], theta_s, [theta_e[1]]])
-        self._ext_start = np.concatenate([start_e[:1], start, start_e[1:]])
-        self._ends_tiled = (np.tile(self._ends_matrices[0], (2, 1)), np.tile(self._ends_kappa, 2),
-                            np.tile(self._ends_kappa_prime, 2))
-        self._sigma_ends = np.array([1.0, 1.0, -1.0, -1.0])
-        self._ext_cos_theta = np.cos(self._ext_theta)
-        self._ext_sin_theta = np.sin(self._ext_theta)
+        ext_theta = np.concatenate([[theta_e[0]], theta_s, [theta_e[1]]])
+        self._ext_cos_theta = np.cos(ext_theta)
+        self._ext_sin_theta = np.sin(ext_theta)
+        ext_start = np.concatenate([start_e[:1], start, start_e[1:]])
+        self._side_sigma = np.array([[1.0], [-1.0]])
         self._corner_points = sheet.corner_array[:, :, 1]  # (side, end, 2): chi(s0), chi(s1)
+        # corner - f(s) at [s0, nodes, s1]: (side, end, n + 2, 2)
+        self._corner_rel = self._corner_points[:, :, None, :] - ext_start[None, None]
+        self._h_floor = 1e-12 * max(1.0, crease.length) * max(1.0, sheet.max_width)
+        self._ext_kappa_g = self._base.kappa_g[self._ext_index]
+        # brackets of [s0, nodes, s1] with no inflection inside
+        self._smooth_brackets = ~np.any((self.inflections[:, None] > self._ext_s[:-1])
+                                        & (self.inflections[:, None] < self._ext_s[1:]), axis=0)
+        self._end_codes = np.array([EXIT_START, EXIT_END])[None, :, None]
         self.fast_crease = crease.table is not None
         self.fast_edges = sheet.edge_table is not None
 
@@ -202,67 +241,67 @@ class EnergyModel:
         With ``gradient=True`` the evaluation also carries the exact gradient
         of the total energy and the Jacobian of ``upsilon_exit`` (per side)
         with respect to ``concatenate([tau_coeffs, gamma_coeffs])``.
+
+        One pass: the fields at the nodes and ends locate the rulings through
+        a corner (:meth:`_corner_roots`), the quadrature is split there, and
+        fields, exits and derivatives are evaluated on every point at once.
+        Only where the node exits show a class change with no such ruling (a
+        ruling grazing a concave edge) is the panel set built a second time.
         """
         self.evaluations += 1
         tau_coeffs = np.asarray(tau_coeffs, dtype=float)
         gamma_coeffs = np.asarray(gamma_coeffs, dtype=float)
         n = self._n
-        parts = (slice(0, n), slice(n, 2 * n))
+        n2 = 2 * n
+        base = self._base
+        local = self.basis.local_coefficients(tau_coeffs, gamma_coeffs)
         with np.errstate(all="ignore"):
-            cf2 = crease_fields(self._kappa_g2, self._kappa_g_prime2, self._matrices2,
-                                tau_coeffs, gamma_coeffs)
-            sf2 = side_fields(cf2, self._sigma)
-            ex2 = exits_flat(self.sheet, self._rows, self._s2, sf2.beta, self._theta2,
-                             self._theta_s2, self._start2)
-            ups2 = 1.0 - ex2.v_exit * sf2.inv_v0
-            dens2 = ruling_energy(sf2, ex2.v_exit)
-            breaks = self._breakpoints(cf2, sf2, ex2, tau_coeffs, gamma_coeffs)
-            bend = {}
-            split = [k for k in range(2) if breaks[k].size]
-            for k, name in enumerate(SIGMA):
-                if not breaks[k].size:
-                    bend[name] = float(self.weights @ dens2[parts[k]])
-            panels = None
-            if split:
-                panels = self._panels(split, breaks, tau_coeffs, gamma_coeffs)
-                for k, value in zip(split, panels[-1], strict=True):
-                    bend[list(SIGMA)[k]] = value
+            cf_b, sf_b = self._fields(base, local)
+            breaks, bracketed = self._corner_roots(sf_b, local)
+            points = self._with_panels(breaks)
+            cf, sf = (cf_b, sf_b) if points is base else self._fields(points, local)
+            ex = self._exits(points, sf)
+            cos_e = sf_b.cos_beta[n2:n2 + 4].reshape(2, 2)
+            grazing = self._grazing(ex.through[:n2], cos_e, bracketed, tau_coeffs, gamma_coeffs)
+            if grazing is not None:
+                breaks = [np.union1d(b, g) for b, g in zip(breaks, grazing, strict=True)]
+                points = self._with_panels(breaks)
+                cf, sf = self._fields(points, local)
+                ex = self._exits(points, sf)
+            dens = ruling_energy(sf, ex.v_exit)
+            used = points.weights != 0
+            bend_k = np.bincount(points.rows, np.where(used, points.weights * dens, 0.0),
+                                 minlength=2)
+            ups2 = 1.0 - ex.v_exit[:n2] * sf.inv_v0[:n2]
             ec = 0.0
             if self.crease_energy:
-                ec = float(self.weights @ crease_energy_density(cf2.gamma[:n], K=self.K,
+                ec = float(self.weights @ crease_energy_density(cf.gamma[:n], K=self.K,
                                                                 gamma0=self.gamma0))
             grad = None
             ups_jac: dict[str, np.ndarray] = {}
             if gradient:
-                d_rho, d_ups = _local_derivatives(cf2, sf2, ex2)
-                jac = _to_coefficients(d_ups, self._matrices2)
-                ups_jac = {name: jac[parts[k]] for k, name in enumerate(SIGMA)}
-                weights = self._weights2
-                if split:
-                    weights = weights.copy()
-                    for k in split:
-                        weights[parts[k]] = 0.0
-                grad = _to_coefficients(d_rho, self._matrices2, weights)
-                if panels is not None:
-                    cf_p, sf_p, ex_p, w_p, mats_p, _ = panels
-                    d_rho_p = _energy_derivatives(cf_p, sf_p, ex_p)
-                    grad = grad + _to_coefficients(d_rho_p, mats_p, w_p)
+                d_rho, d_ups = _local_derivatives(cf, sf, ex)
+                jac = _to_coefficients(d_ups[:, :n2], self._matrices2)
+                ups_jac = {"left": jac[:n], "right": jac[n:]}
+                grad = self._gradient(np.where(used, d_rho * points.weights, 0.0), points.vander)
                 if self.crease_energy:
-                    half = 0.5 * cf2.gamma[:n]
+                    half = 0.5 * cf.gamma[:n]
                     d_gamma = -0.5 * self.K * (np.cos(half) - np.cos(0.5 * self.gamma0)) \
                         * np.sin(half)
                     grad[tau_coeffs.size:] += (self.weights * d_gamma) @ self.matrices[0]
-        crease = CreaseFields(*(getattr(cf2, f.name)[:n] for f in fields(CreaseFields)))
-        sides, exits, ups, dens = {}, {}, {}, {}
+        parts = (slice(0, n), slice(n, n2))
+        crease = CreaseFields(*(getattr(cf, f.name)[:n] for f in fields(CreaseFields)))
+        sides, exits, ups, dens_n, bend = {}, {}, {}, {}, {}
         for k, (name, sigma) in enumerate(SIGMA.items()):
             part = parts[k]
-            sides[name] = SideFields(sigma, *(getattr(sf2, f.name)[part]
+            sides[name] = SideFields(sigma, *(getattr(sf, f.name)[part]
                                               for f in fields(SideFields)[1:]))
-            exits[name] = ex2.side(k, part)
+            exits[name] = ex.side(k, part)
             ups[name] = ups2[part]
-            dens[name] = dens2[part]
-        return Evaluation(tau_coeffs, gamma_coeffs, crease, sides, exits, ups, dens, bend, ec,
-                          grad, ups_jac)
+            dens_n[name] = dens[part]
+            bend[name] = float(bend_k[k])
+        return Evaluation(tau_coeffs, gamma_coeffs, crease, sides, exits, ups, dens_n, bend, ec,
+                          grad, ups_jac, dict(zip(SIGMA, breaks, strict=True)))
 
     def crease_fields_at(self, s: np.ndarray, tau_coeffs: np.ndarray,
                          gamma_coeffs: np.ndarray,
@@ -273,6 +312,65 @@ class EnergyModel:
         kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
         matrices = self.basis.matrices(s) if matrices is None else matrices
         return crease_fields(k, kp, matrices, tau_coeffs, gamma_coeffs)
+
+    # ----------------------------------------------------------------------------------
+    # The points of one evaluation
+    # ----------------------------------------------------------------------------------
+
+    def _fields(self, points: QuadraturePoints,
+                local: np.ndarray) -> tuple[CreaseFields, SideFields]:
+        """Crease and side fields at ``points``; ``local`` from
+        :meth:`foldopt.basis.LegendreBasis.local_coefficients`."""
+        cf = crease_fields_from_values(points.kappa_g, points.kappa_g_prime,
+                                       *(points.vander @ local).T)
+        return cf, side_fields(cf, points.sigma)
+
+    def _gradient(self, d_local: np.ndarray, vander: np.ndarray) -> np.ndarray:
+        """``d_local`` (the five local derivatives of a weighted sum, ``(5, n)``) by the
+        coefficients: ``sum_i d_i V'_i = (d V) D`` for each derivative order."""
+        D1, D2 = self.basis._scaled_derivatives(2)
+        G = d_local @ vander
+        return np.concatenate([G[0] + G[1] @ D1, G[2] + G[3] @ D1 + G[4] @ D2])
+
+    def _exits(self, points: QuadraturePoints, sf: SideFields) -> FlatExits:
+        return exits_flat(self.sheet, points.rows, points.s, sf.beta, points.theta,
+                          points.theta_s, points.start)
+
+    def _with_panels(self, breaks: list[np.ndarray]) -> QuadraturePoints:
+        """The base points, plus composite Gauss panels on each side with breakpoints."""
+        split = [k for k in range(2) if breaks[k].size]
+        base = self._base
+        if not split:
+            return base
+        crease = self.sheet.crease
+        n = self._n
+        weights = base.weights.copy()
+        s_all, w_all, rows_all = [], [], []
+        for k in split:
+            s, w = composite_gauss(crease.s0, crease.s1,
+                                   np.concatenate([breaks[k], self.inflections]), 0,
+                                   per_panel=self.panel_size)
+            weights[k * n:(k + 1) * n] = 0.0
+            s_all.append(s)
+            w_all.append(w)
+            rows_all.append(np.full(s.size, k))
+        s, w, rows = np.concatenate(s_all), np.concatenate(w_all), np.concatenate(rows_all)
+        theta, fx, fy, _, _ = self._crease_at(s)
+        k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
+        kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
+        vander = self.basis.vander(s)
+        return QuadraturePoints(
+            s=np.concatenate([base.s, s]),
+            rows=np.concatenate([base.rows, rows]),
+            sigma=np.concatenate([base.sigma, 1.0 - 2.0 * rows]),
+            weights=np.concatenate([weights, w]),
+            vander=np.vstack([base.vander, vander]),
+            kappa_g=np.concatenate([base.kappa_g, k]),
+            kappa_g_prime=np.concatenate([base.kappa_g_prime, kp]),
+            theta=np.concatenate([base.theta, theta]),
+            theta_s=np.concatenate([base.theta_s, theta]),
+            start=np.concatenate([base.start, np.stack([fx, fy], axis=-1)]),
+        )
 
     # ----------------------------------------------------------------------------------
     # Where rulings start leaving through an end: the quadrature's breakpoints
@@ -300,114 +398,122 @@ class EnergyModel:
         cf = crease_fields(k, kp, self.basis.matrices(x), tau_coeffs, gamma_coeffs)
         return theta, fx, fy, k, side_fields(cf, sigma)
 
-    def _ruling_trig(self, V: np.ndarray, k: np.ndarray, kp: np.ndarray, sigma: np.ndarray,
-                     coeffs: np.ndarray):
-        """``cos beta``, ``sin beta`` and ``beta'`` from the Legendre rows ``V`` at some points.
-
-        :func:`foldopt.fields.side_fields` at points given by their Legendre
-        rows ``V``: ``coeffs`` maps ``V`` to ``(tau, tau', gamma, gamma', gamma'')``
-        in one product.
-        """
-        sf = side_fields(crease_fields_from_values(k, kp, *(V @ coeffs).T), sigma)
-        return sf.cos_beta, sf.sin_beta, sf.beta_prime
-
-    def _breakpoints(self, cf2: CreaseFields, sf2: SideFields, ex2: FlatExits,
-                     tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> list[np.ndarray]:
+    def _corner_roots(self, sf_b: SideFields,
+                      local: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """Per side, the crease points whose ruling runs exactly through a corner.
 
-        The same points as :func:`foldopt.domain.corner_breakpoints` (each
-        change of the exit class at the nodes brackets a root of
-        ``h(s) = cross(corner - f(s), e(s))``; a change with no such root is a
-        ruling grazing the edge, located by sectioning on the exit class),
-        for both sides at once, refined by a safeguarded Newton iteration with
-        ``dh/ds = -cross(T, e) + (kappa_g + sigma beta') cross(corner - f, e_perp)``.
+        The roots of ``h(s) = cross(corner - f(s), e(s))`` for the corners
+        ``chi(s0)``, ``chi(s1)`` of each side, bracketed by the sign changes of
+        ``h`` at ``[s0, nodes, s1]`` where the corner lies ahead of the ruling.
+        In each bracket the root of the cubic Hermite interpolant of ``h`` and
+        ``dh/ds = -cross(T, e) + (kappa_g + sigma beta') (corner - f) . e`` at
+        its two ends (known from the node fields; off by ``O(ds^4)``, ~1e-7
+        at 64 nodes) is refined by exact Newton steps (one is usually enough,
+        leaving ~1e-13; another is taken while ``(h'' / 2 h') step^2`` exceeds 1e-12). No exit
+        search is needed, so the panels are evaluated together with the
+        nodes. (The root must be that close: the energy moves only by the
+        square of its error, but the gradient moves by the error itself.)
+        A root whose corner is hidden behind the edge is not a kink;
+        splitting there costs points, not accuracy.
+        Also returns which brackets ``(side, end, j)`` hold a root.
+        """
+        idx = self._ext_index
+        cb, sb = sf_b.cos_beta[idx], sf_b.sin_beta[idx]  # (side, n + 2)
+        sig = self._side_sigma
+        ct, st = self._ext_cos_theta, self._ext_sin_theta
+        ex = ct * cb - sig * st * sb
+        ey = st * cb + sig * ct * sb
+        rel = self._corner_rel
+        h = rel[..., 0] * ey[:, None] - rel[..., 1] * ex[:, None]  # (side, end, n + 2)
+        # on the ends themselves, h ~ 0 is the ruling along the end segment: no root
+        on_ends = h[..., :: h.shape[-1] - 1]
+        on_ends[np.abs(on_ends) <= self._h_floor] = 0.0
+        along = rel[..., 0] * ex[:, None] + rel[..., 1] * ey[:, None]
+        ahead = along > 0
+        ha, hb = h[..., :-1], h[..., 1:]
+        bracketed = (ha * hb < 0) & (ahead[..., :-1] | ahead[..., 1:])
+        # across an inflection the ruling may flip and h jump: that sign change is
+        # the inflection itself, where the quadrature is split already
+        side, code, j = np.nonzero(bracketed & self._smooth_brackets)
+        if side.size == 0:
+            return [np.empty(0), np.empty(0)], bracketed
+        turn = self._ext_kappa_g + sig * sf_b.beta_prime[idx]
+        dh = turn[:, None] * along - (ct * ey - st * ex)[:, None]
+        at_a, at_b = (side, code, j), (side, code, j + 1)
+        brackets = zip(h[at_a].tolist(), h[at_b].tolist(), dh[at_a].tolist(),
+                       dh[at_b].tolist(), self._ext_s[j].tolist(), self._ext_s[j + 1].tolist(),
+                       strict=True)
+        x, curvature = np.array([_hermite_root(*bracket) for bracket in brackets]).T
+        a, b = self._ext_s[j], self._ext_s[j + 1]
+        tol = 1e-12 * max(1.0, self.sheet.crease.length)
+        for _ in range(8):  # Newton leaves an error ~ (h'' / 2 h') step^2
+            step = self._corner_newton_step(side, code, x, local, a, b)
+            x = x - step
+            if np.all(curvature * step * step <= tol):
+                break
+        # a root on an end (a ruling along the end segment) splits nothing
+        crease = self.sheet.crease
+        near = 1e-9 * max(1.0, crease.length)
+        out = []
+        for k in range(2):
+            xk = np.unique(x[side == k])
+            out.append(xk[(xk > crease.s0 + near) & (xk < crease.s1 - near)])
+        return out, bracketed
+
+    def _corner_newton_step(self, side: np.ndarray, code: np.ndarray, x: np.ndarray,
+                            local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The step of one exact Newton iteration on ``h`` (see :meth:`_corner_roots`);
+        0 where it would leave ``[a, b]``."""
+        crease = self.sheet.crease
+        theta, fx, fy, _, kp = self._crease_at(x)
+        k = np.broadcast_to(crease.kappa_g(x), x.shape).astype(float)
+        sigma = 1.0 - 2.0 * side
+        values = (self.basis.vander(x) @ local).T
+        sf = side_fields(crease_fields_from_values(k, kp, *values), sigma)
+        ct, st = np.cos(theta), np.sin(theta)
+        ex = ct * sf.cos_beta - sigma * st * sf.sin_beta
+        ey = st * sf.cos_beta + sigma * ct * sf.sin_beta
+        corner = self._corner_points[side, code]
+        rx, ry = corner[:, 0] - fx, corner[:, 1] - fy
+        h = rx * ey - ry * ex
+        dh = (k + sigma * sf.beta_prime) * (rx * ex + ry * ey) - (ct * ey - st * ex)
+        step = h / dh
+        return np.where((x - step >= a) & (x - step <= b), step, 0.0)
+
+    def _grazing(self, through: np.ndarray, cos_e: np.ndarray, bracketed: np.ndarray,
+                 tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> list[np.ndarray] | None:
+        """Breakpoints where the exit class changes at the nodes with no corner root.
+
+        Each change of the class (to or from EXIT_START, EXIT_END) between
+        neighbours of ``[s0, nodes, s1]`` is a ruling through a corner or one
+        grazing the (concave) edge, where ``v_exit`` jumps; the latter are
+        located here by sectioning on the exit class. ``None`` if there are none.
         """
         n = self._n
-        through = ex2.through.reshape(2, n)
-        if not through.any():  # every ruling leaves by the edge
-            return [np.empty(0), np.empty(0)]
-        crease = self.sheet.crease
-        s0, s1 = crease.s0, crease.s1
-        D1, D2 = self.basis._scaled_derivatives(2)
-        coeffs = np.stack([tau_coeffs, D1 @ tau_coeffs, gamma_coeffs, D1 @ gamma_coeffs,
-                           D2 @ gamma_coeffs], axis=1)
-        sig_end = self._sigma_ends
-        cos_e, sin_e, _ = self._ruling_trig(*self._ends_tiled, sig_end, coeffs)
-        cos_e, sin_e = cos_e.reshape(2, 2), sin_e.reshape(2, 2)
-        # classes at [s0, nodes, s1] per (side, code); the ruling on an end itself:
-        # out of the sheet means its neighbours leave by that end
-        inside = through[:, None, :] == np.array([EXIT_START, EXIT_END])[None, :, None]
+        inside = through.reshape(2, n)[:, None, :] == self._end_codes  # (side, end, n)
+        # the ruling on an end itself: out of the sheet means its neighbours leave by that end
         first = np.stack([cos_e[:, 0] < 0, inside[:, 1, 0]], axis=1)
         last = np.stack([inside[:, 0, -1], cos_e[:, 1] > 0], axis=1)
         cls = np.concatenate([first[..., None], inside, last[..., None]], axis=2)
-        side, code, j = np.nonzero(cls[..., :-1] != cls[..., 1:])
-        if side.size == 0:
-            return [np.empty(0), np.empty(0)]
-        sigma = 1.0 - 2.0 * side
-        cos_b = np.concatenate([cos_e[:, :1], sf2.cos_beta.reshape(2, n), cos_e[:, 1:]], axis=1)
-        sin_b = np.concatenate([sin_e[:, :1], sf2.sin_beta.reshape(2, n), sin_e[:, 1:]], axis=1)
-        corner = self._corner_points[side, code]  # chi(s0) for EXIT_START, chi(s1) for EXIT_END
-        idx = np.concatenate([j, j + 1])
-        sides2 = np.concatenate([side, side])
-        sig2 = np.concatenate([sigma, sigma])
-        ct, st = self._ext_cos_theta[idx], self._ext_sin_theta[idx]
-        cb, sb = cos_b[sides2, idx], sin_b[sides2, idx]
-        ex, ey = ct * cb - sig2 * st * sb, st * cb + sig2 * ct * sb
-        rel = np.concatenate([corner, corner]) - self._ext_start[idx]
-        h = rel[:, 0] * ey - rel[:, 1] * ex
-        ha, hb = h[:side.size], h[side.size:]
-        a, b = self._ext_s[j], self._ext_s[j + 1]
-        ok = (np.sign(ha) != np.sign(hb)) & (ha != 0) & (hb != 0)
+        missing = (cls[..., :-1] != cls[..., 1:]) & ~bracketed
+        if not missing.any():
+            return None
+        crease = self.sheet.crease
         tol = 1e-13 * max(1.0, crease.length)
-        found: list[list[np.ndarray]] = [[], []]
-        if ok.any():
-            x = self._corner_newton(side[ok], corner[ok], a[ok], b[ok], ha[ok], hb[ok], coeffs,
-                                    tol)
-            for k in range(2):
-                found[k].append(x[side[ok] == k])
-        if not ok.all():  # not a corner: a ruling grazing the edge, where v_exit jumps
-            for k in range(2):
-                for c in (EXIT_START, EXIT_END):
-                    sel = ~ok & (side == k) & (code == c - 1)
-                    if sel.any():
-                        found[k].append(self._section_class(k, c, a[sel], b[sel], tau_coeffs,
-                                                            gamma_coeffs, tol))
+        side, code, j = np.nonzero(missing)
         out = []
         for k in range(2):
-            if not found[k]:
-                out.append(np.empty(0))
-                continue
-            x = np.unique(np.concatenate(found[k]))
-            out.append(x[(x > s0) & (x < s1)])
+            found = [np.empty(0)]
+            for c in range(2):
+                sel = (side == k) & (code == c)
+                if sel.any():
+                    found.append(self._section_class(k, int(self._end_codes[0, c, 0]),
+                                                     self._ext_s[j[sel]],
+                                                     self._ext_s[j[sel] + 1],
+                                                     tau_coeffs, gamma_coeffs, tol))
+            x = np.concatenate(found)
+            out.append(x[(x > crease.s0) & (x < crease.s1)])
         return out
-
-    def _corner_newton(self, rows, corner, a, b, ha, hb, coeffs, tol, steps: int = 50):
-        """Roots of ``h`` in the brackets ``[a, b]`` (sign change), Newton kept inside."""
-        sigma = 1.0 - 2.0 * rows
-        h_scale = float(np.max(np.abs(np.concatenate([ha, hb]))))
-        x = (a * hb - b * ha) / (hb - ha)
-        degree = self.basis.degree
-        for _ in range(steps):
-            theta, fx, fy, k, kp = self._crease_at(x)
-            V = legvander(self.basis.t(x), degree)
-            cos_b, sin_b, beta_p = self._ruling_trig(V, k, kp, sigma, coeffs)
-            ct, st = np.cos(theta), np.sin(theta)
-            ex, ey = ct * cos_b - sigma * st * sin_b, st * cos_b + sigma * ct * sin_b
-            rx, ry = corner[:, 0] - fx, corner[:, 1] - fy
-            h = rx * ey - ry * ex
-            # dh/ds = cross(-T, e) + (kappa_g + sigma beta') cross(corner - f, e_perp)
-            dh = -ct * ey + st * ex + (k + sigma * beta_p) * (rx * ex + ry * ey)
-            same = np.sign(h) == np.sign(ha)
-            a, ha = np.where(same, x, a), np.where(same, h, ha)
-            b, hb = np.where(same, b, x), np.where(same, hb, h)
-            newton = x - h / dh
-            inside = (newton >= a) & (newton <= b)  # False for nan
-            done = ((inside & (np.abs(newton - x) <= tol)) | (np.abs(h) <= 1e-13 * h_scale)
-                    | (b - a <= tol))
-            x = np.where(h == 0, x, np.where(inside, newton, 0.5 * (a + b)))
-            if done.all():
-                break
-        return x
 
     def _section_class(self, k: int, code: int, a: np.ndarray, b: np.ndarray,
                        tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, tol: float,
@@ -433,55 +539,58 @@ class EnergyModel:
             a, b = grid[rows, j], grid[rows, j + 1]
         return 0.5 * (a + b)
 
-    def _panels(self, split: list[int], breaks: list[np.ndarray], tau_coeffs: np.ndarray,
-                gamma_coeffs: np.ndarray):
-        """Fields, exits and E_B on the panels of the sides in ``split`` [eq. 19].
-
-        The breakpoints move with the coefficients, but at a kink the
-        integrand is continuous, so (Leibniz) their motion adds nothing to
-        the gradient; at a grazing jump it would, and is neglected.
-        """
-        crease = self.sheet.crease
-        s_all, w_all, rows = [], [], []
-        for k in split:
-            s, w = composite_gauss(crease.s0, crease.s1,
-                                   np.concatenate([breaks[k], self.inflections]), 0,
-                                   per_panel=self.panel_size)
-            s_all.append(s)
-            w_all.append(w)
-            rows.append(np.full(s.size, k))
-        s, w, rows = np.concatenate(s_all), np.concatenate(w_all), np.concatenate(rows)
-        sigma = 1.0 - 2.0 * rows
-        matrices = self.basis.matrices(s)
-        cf = self.crease_fields_at(s, tau_coeffs, gamma_coeffs, matrices)
-        sf = side_fields(cf, sigma)
-        theta, fx, fy, _, _ = self._crease_at(s)
-        ex = exits_flat(self.sheet, rows, s, sf.beta, theta, theta,
-                        np.stack([fx, fy], axis=-1))
-        wd = w * ruling_energy(sf, ex.v_exit)
-        values = [float(np.sum(wd[rows == k])) for k in split]
-        return cf, sf, ex, w, matrices, values
-
-
-def _energy_derivatives(cf: CreaseFields, sf: SideFields, ex: Exits | FlatExits) -> np.ndarray:
-    """d(ruling energy) by the five local inputs, ``(5, n)``."""
-    d = side_field_derivatives(cf, sf)
-    length, dl_dv, dl_dq = ruling_length_weight_derivatives(ex.v_exit, sf.inv_v0)
-    dv = ex.dv_dbeta * d.beta
-    return (d.kappa_p_sq_sin_beta * length
-            + sf.kappa_p_sq_sin_beta * (dl_dv * dv + dl_dq * d.inv_v0))
+def _hermite_root(ha: float, hb: float, da: float, db: float, a: float,
+                  b: float) -> tuple[float, float]:
+    """The root in ``[a, b]`` of the cubic with values ``ha``, ``hb`` (opposite signs)
+    and slopes ``da``, ``db`` at the ends, and ``|p'' / 2 p'|`` there (the
+    constant of Newton's quadratic convergence): safeguarded Newton on Python
+    floats (a handful of brackets per evaluation; numpy calls would cost more).
+    """
+    d = b - a
+    c1 = d * da
+    c2 = 3.0 * (hb - ha) - d * (2.0 * da + db)
+    c3 = 2.0 * (ha - hb) + d * (da + db)
+    negative = ha < 0.0
+    lo, hi = 0.0, 1.0
+    t = ha / (ha - hb)
+    for _ in range(60):
+        p = ((c3 * t + c2) * t + c1) * t + ha
+        if p == 0.0:
+            break
+        if (p < 0.0) == negative:
+            lo = t
+        else:
+            hi = t
+        slope = (3.0 * c3 * t + 2.0 * c2) * t + c1
+        step = p / slope if slope != 0.0 else 2.0
+        new = t - step
+        if not lo < new < hi:
+            new = 0.5 * (lo + hi)
+        if abs(new - t) <= 1e-15 or hi - lo <= 1e-15:
+            t = new
+            break
+        t = new
+    slope = (3.0 * c3 * t + 2.0 * c2) * t + c1
+    bend = 6.0 * c3 * t + 2.0 * c2
+    ratio = abs(bend) / (2.0 * abs(slope) * d) if slope != 0.0 else math.inf
+    return a + t * d, ratio
 
 
 def _local_derivatives(cf: CreaseFields, sf: SideFields,
                        ex: Exits | FlatExits) -> tuple[np.ndarray, np.ndarray]:
-    """d(ruling energy) and d(upsilon_exit) by the five local inputs, ``(5, n)`` each."""
+    """d(ruling energy) and d(upsilon_exit) by the five local inputs, ``(5, n)`` each.
+
+    Combined at the level of the four intermediates (``kappa_n, kappa_n',
+    tau_side, tau_side'``), then carried to the local inputs in one step.
+    """
     d = side_field_derivatives(cf, sf)
     length, dl_dv, dl_dq = ruling_length_weight_derivatives(ex.v_exit, sf.inv_v0)
-    dv = ex.dv_dbeta * d.beta
+    dv = ex.dv_dbeta
     d_rho = (d.kappa_p_sq_sin_beta * length
-             + sf.kappa_p_sq_sin_beta * (dl_dv * dv + dl_dq * d.inv_v0))
-    d_ups = -(dv * sf.inv_v0 + ex.v_exit * d.inv_v0)
-    return d_rho, d_ups
+             + sf.kappa_p_sq_sin_beta * (dl_dv * dv * d.beta + dl_dq * d.inv_v0))
+    d_ups = -(dv * sf.inv_v0 * d.beta + ex.v_exit * d.inv_v0)
+    both = local_input_derivatives(cf, sf.sigma, np.stack([d_rho, d_ups], axis=1))
+    return both[:, 0], both[:, 1]
 
 
 def _to_coefficients(d_local: np.ndarray, matrices: list[np.ndarray],

@@ -136,16 +136,20 @@ def side_fields(crease: CreaseFields, sigma: int | np.ndarray) -> SideFields:
     return SideFields(sigma, ts, beta, sin_beta, cos_beta, beta_prime, inv_v0, kappa_p, kp2_sin)
 
 
-#: Order of the local inputs that :func:`side_field_derivatives` differentiates by.
+#: Order of the local inputs that :func:`local_input_derivatives` maps to.
 LOCAL_INPUTS = ("tau", "tau_prime", "gamma", "gamma_prime", "gamma_second")
+
+#: Order of the intermediates that :func:`side_field_derivatives` differentiates by:
+#: every field of a side at a node is a function of these four (and of ``kappa_g``).
+INTERMEDIATES = ("kappa_n", "kappa_n_prime", "tau_side", "tau_side_prime")
 
 
 @dataclass(frozen=True)
 class SideFieldDerivatives:
-    """Derivatives of a side's fields by the five local inputs, each ``(5, n)``.
+    """Derivatives of a side's fields by the four :data:`INTERMEDIATES`, each ``(4, n)``.
 
-    Rows follow :data:`LOCAL_INPUTS`: ``(tau, tau', gamma, gamma', gamma'')``
-    at the same node; every field at a node depends on these alone.
+    :func:`local_input_derivatives` carries them on to the five
+    :data:`LOCAL_INPUTS` ``(tau, tau', gamma, gamma', gamma'')`` at the same node.
     """
 
     beta: np.ndarray
@@ -154,50 +158,61 @@ class SideFieldDerivatives:
 
 
 def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldDerivatives:
-    """Exact forward-mode derivatives of ``beta``, ``1/v0``, ``kappa_p^2 sin beta``.
+    """Exact derivatives of ``beta``, ``1/v0``, ``kappa_p^2 sin beta`` [eqs. 3, 7, 13].
 
-    The chain rule through eqs. 3, 7 and 13 as written in :func:`side_fields`
-    (where a floor is active, the floored quantity is held constant).
+    By ``kappa_n``, ``kappa_n'``, ``tau_side``, ``tau_side'`` (``r^2 = kappa_n^2 + tau_side^2``)::
+
+        d beta  = (tau_side d kappa_n - kappa_n d tau_side) / r^2
+        d beta' = d[(tau_side kappa_n' - tau_side' kappa_n) / r^2]
+        d sin   = sign(kappa_n) (tau_side^2 d kappa_n - kappa_n tau_side d tau_side) / r^3
+
+    as written in :func:`side_fields` (where a floor is active, the floored
+    quantity is held constant; a degenerate node has zero derivatives).
     """
-    n = crease.gamma.shape[0]
     sigma = side.sigma
-    one = np.ones(n)
-    zero = np.zeros(n)
-    # d(input) rows: tau, tau', gamma, gamma', gamma''
-    d_tau, d_taup, d_gam, d_gamp, d_gams = (np.where(np.arange(5)[:, None] == k, one, zero)
-                                            for k in range(5))
-    k, kp = crease.kappa_g, crease.kappa_g_prime
-    half = 0.5 * crease.gamma
-    tan_h = np.tan(half)
-    sec2 = 1.0 / np.cos(half) ** 2
     kn, knp = crease.kappa_n, crease.kappa_n_prime
-    d_kn = 0.5 * k * sec2 * d_gam
-    d_knp = (0.5 * kp * sec2 * d_gam
-             + 0.5 * k * (sec2 * d_gamp + crease.gamma_prime * sec2 * tan_h * d_gam))
     ts = side.tau_side
     tsp = crease.tau_prime + 0.5 * sigma * crease.gamma_second
-    d_ts = d_tau + 0.5 * sigma * d_gamp
-    d_tsp = d_taup + 0.5 * sigma * d_gams
     r2 = kn * kn + ts * ts
     degenerate = r2 < 1e-300
-    r2s = np.where(degenerate, 1.0, r2)
-    r = np.sqrt(r2s)
-    d_r2 = 2.0 * kn * d_kn + 2.0 * ts * d_ts
-    d_r = d_r2 / (2.0 * r)
+    inv_r2 = np.where(degenerate, 0.0, 1.0 / np.where(degenerate, 1.0, r2))
+    r = np.sqrt(np.where(degenerate, 1.0, r2))
+    zero = np.zeros_like(kn)
+    numer = ts * knp - tsp * kn
+    b_kn, b_ts = ts * inv_r2, -kn * inv_r2
+    bp_kn = -(tsp + 2.0 * kn * numer * inv_r2) * inv_r2
+    bp_ts = (knp - 2.0 * ts * numer * inv_r2) * inv_r2
     sign = np.where(kn >= 0.0, 1.0, -1.0)
     abs_kn = np.abs(kn)
-    d_sin = sign * d_kn / r - abs_kn * d_r / r2s
-    d_cos = sign * d_ts / r - sign * ts * d_r / r2s
-    d_beta = side.cos_beta * d_sin - side.sin_beta * d_cos
-    numer = ts * knp - tsp * kn
-    d_numer = d_ts * knp + ts * d_knp - d_tsp * kn - tsp * d_kn
-    d_betap = d_numer / r2s - numer * d_r2 / r2s**2
-    sin_floored = side.sin_beta < KAPPA_N_FLOOR
+    inv_r3 = inv_r2 / r
+    sin_kn = sign * ts * ts * inv_r3
+    sin_ts = -abs_kn * ts * inv_r3
     sin_safe = np.maximum(side.sin_beta, KAPPA_N_FLOOR)
-    d_inv_v0 = d_betap / sin_safe - np.where(sin_floored, 0.0, side.inv_v0 / sin_safe) * d_sin
-    kn_floored = abs_kn < KAPPA_N_FLOOR
+    held = np.where(side.sin_beta < KAPPA_N_FLOOR, 0.0, side.inv_v0 / sin_safe)
     kn_safe = np.maximum(abs_kn, KAPPA_N_FLOOR)
-    p = side.kappa_p_sq_sin_beta
-    d_p = 1.5 * r * d_r2 / kn_safe - np.where(kn_floored, 0.0, p * sign / kn_safe) * d_kn
-    mask = np.where(degenerate, 0.0, 1.0)
-    return SideFieldDerivatives(d_beta * mask, d_inv_v0 * mask, d_p * mask)
+    p_held = np.where(abs_kn < KAPPA_N_FLOOR, 0.0, side.kappa_p_sq_sin_beta / kn_safe)
+    live = np.where(degenerate, 0.0, 1.0)
+    three_r = 3.0 * r * live / kn_safe
+    return SideFieldDerivatives(
+        beta=np.stack([b_kn, zero, b_ts, zero]),
+        inv_v0=np.stack([bp_kn / sin_safe - held * sin_kn, ts * inv_r2 / sin_safe,
+                         bp_ts / sin_safe - held * sin_ts, -kn * inv_r2 / sin_safe]),
+        kappa_p_sq_sin_beta=np.stack([three_r * kn - p_held * sign * live, zero,
+                                      three_r * ts, zero]),
+    )
+
+
+def local_input_derivatives(crease: CreaseFields, sigma: int | np.ndarray,
+                            d: np.ndarray) -> np.ndarray:
+    """Derivatives by the :data:`INTERMEDIATES`, ``(4, ...)``, carried to the five
+    :data:`LOCAL_INPUTS`, ``(5, ...)``: ``kappa_n = kappa_g tan(gamma / 2)``,
+    ``tau_side = tau + sigma gamma' / 2`` and their ``s``-derivatives.
+    """
+    half = 0.5 * crease.gamma
+    sec2 = 1.0 / np.cos(half) ** 2
+    kn_gamma = 0.5 * crease.kappa_g * sec2  # = d kappa_n' / d gamma'
+    knp_gamma = 0.5 * sec2 * (crease.kappa_g_prime + crease.kappa_g * crease.gamma_prime
+                              * np.tan(half))
+    d_kn, d_knp, d_ts, d_tsp = d
+    return np.stack([d_ts, d_tsp, d_kn * kn_gamma + d_knp * knp_gamma,
+                     d_knp * kn_gamma + 0.5 * sigma * d_ts, 0.5 * sigma * d_tsp])

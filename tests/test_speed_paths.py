@@ -106,16 +106,14 @@ CASES = [("circle", 4, 0.3), ("circle", 6, 0.0), ("varying", 4, 0.2), ("varying"
 
 @pytest.mark.parametrize(("name", "seed", "tilt"), CASES)
 def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
-    """The model's Newton corner search finds the points of corner_breakpoints (Illinois)."""
+    """The model's corner search (cubic Hermite + one Newton step, from the node
+    fields) finds every point of corner_breakpoints (Illinois on the exit
+    classes), to 1e-11; any further split is a ruling through a corner whose
+    view is blocked (h = 0 there), which splits a smooth integrand."""
     model = EnergyModel(SHEETS[name], degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
     tau, gamma = _fold(seed, tilt)
     ev = model.evaluate(tau, gamma)
-    with np.errstate(all="ignore"):
-        cf2 = model.crease_fields_at(np.tile(model.s, 2), tau, gamma)
-        sf2 = side_fields(cf2, model._sigma)
-        ex2 = exits_flat(model.sheet, model._rows, model._s2, sf2.beta, model._theta2,
-                         model._theta_s2, model._start2)
-        fast = model._breakpoints(cf2, sf2, ex2, tau, gamma)
+    crease = model.sheet.crease
     total = 0
     for k, (side, sigma) in enumerate(SIGMA.items()):
 
@@ -124,8 +122,17 @@ def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
                 return side_fields(model.crease_fields_at(x, tau, gamma), sigma).beta
 
         slow = corner_breakpoints(model.sheet, side, model.s, ev.exits[side].through, beta_at)
-        assert fast[k].shape == slow.shape
-        np.testing.assert_allclose(fast[k], slow, rtol=0, atol=1e-9)
+        fast = ev.breakpoints[side]
+        for x in slow:
+            assert np.min(np.abs(fast - x)) <= 1e-11
+        for x in fast:
+            if np.min(np.abs(slow - x), initial=np.inf) <= 1e-11:
+                continue
+            theta, f = crease.evaluate(np.array([x]))
+            e = np.stack([np.cos(theta + sigma * beta_at(np.array([x]))),
+                          np.sin(theta + sigma * beta_at(np.array([x])))], axis=-1)[0]
+            rel = model.sheet.corners[side][:, 1] - f[0]
+            assert np.min(np.abs(rel[:, 0] * e[1] - rel[:, 1] * e[0])) <= 1e-11
         total += slow.size
     assert total > 0 or name == "cosine"
 
