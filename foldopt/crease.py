@@ -97,17 +97,10 @@ class HermiteTable:
         self.s0, self.s1, self.cells = float(s0), float(s1), cells
         self.inv_h = 1.0 / h
         self.width = values.shape[1]
-        #: (cells, (orders + 1) ncomp, 6): coefficients of the values, then of the derivatives
-        self.coef = np.ascontiguousarray(np.concatenate(blocks, axis=1))
-        self._powers = np.arange(6)
-
-    def locate(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell index and the powers ``t**0 .. t**5`` of the local coordinate."""
-        x = (u - self.s0) * self.inv_h
-        i = x.astype(np.intp)
-        np.minimum(i, self.cells - 1, out=i)
-        np.maximum(i, 0, out=i)
-        return i, np.power.outer(x - i, self._powers)
+        #: (cells, 6 powers, (orders + 1) ncomp): coefficients of ``t**0 .. t**5`` of the
+        #: values, then of the derivatives
+        self.coef = np.ascontiguousarray(np.concatenate(blocks, axis=1).transpose(0, 2, 1))
+        self._flat = self.coef
 
     def __call__(self, u: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Values then derivatives of every component at ``u``: ``(len(u), 2 ncomp)``
@@ -116,16 +109,22 @@ class HermiteTable:
         ``rows`` (optional) selects one of several stacked tables per point
         (a table built with a leading axis, see :meth:`stacked`).
         """
-        i, powers = self.locate(u)
+        x = (u - self.s0) * self.inv_h
+        i = x.astype(np.intp)
+        np.minimum(i, self.cells - 1, out=i)
+        np.maximum(i, 0, out=i)
+        t = x - i
+        powers = np.empty((6, t.size))  # t**0 .. t**5, by products (cheaper than power)
+        powers[0] = 1.0
+        powers[1] = t
+        np.multiply(t, t, out=powers[2])
+        np.multiply(powers[2], t, out=powers[3])
+        np.multiply(powers[2], powers[2], out=powers[4])
+        np.multiply(powers[4], t, out=powers[5])
         if rows is not None:  # one flat gather (faster than indexing two axes)
             i = i + rows * self.cells
-        coef = np.take(self._flat, i, axis=0)
-        return np.matmul(coef, powers[..., None])[..., 0]
-
-    @property
-    def _flat(self) -> np.ndarray:
-        """``coef`` with any leading table axis folded into the cell axis."""
-        return self.coef.reshape(-1, *self.coef.shape[-2:])
+        coef = np.take(self._flat, i, axis=0)  # (n, 6, ncomp)
+        return np.matmul(powers.T[:, None, :], coef)[:, 0]
 
     @classmethod
     def stacked(cls, tables: list[HermiteTable]) -> HermiteTable:
@@ -133,6 +132,7 @@ class HermiteTable:
         out = object.__new__(cls)
         out.__dict__.update(tables[0].__dict__)
         out.coef = np.ascontiguousarray(np.stack([t.coef for t in tables]))
+        out._flat = out.coef.reshape(-1, *out.coef.shape[-2:])
         return out
 
 
@@ -346,6 +346,13 @@ class Sheet:
     def corner_array(self) -> np.ndarray:
         """:attr:`corners` as one array, ``(2 sides (left, right), 2 ends, 2 points, 2)``."""
         return np.stack([self.corners[side] for side in SIGMA])
+
+    @cached_property
+    def end_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """The end segments as ``f(s_end)``, ``(2 ends, 2)``, and ``chi(s_end) - f(s_end)``
+        per side, ``(2 sides, 2 ends, 2)``."""
+        corners = self.corner_array
+        return corners[0, :, 0], corners[:, :, 1] - corners[:, :, 0]
 
     @cached_property
     def end_widths(self) -> np.ndarray:

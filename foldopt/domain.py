@@ -116,14 +116,18 @@ def _edge_scan(sheet: Sheet, side: str, start: np.ndarray, e: np.ndarray, min_v:
     return u_out, v_out
 
 
-def _segment_hits(origin: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarray, min_v: float):
-    """Distance along each ray to the segment ``a -> b`` (inf where it misses)."""
-    ab = b - a
-    denom = _cross(e, ab)
-    rel = a - origin
+def _end_hits(origin: np.ndarray, ex: np.ndarray, ey: np.ndarray, ends: np.ndarray,
+              span: np.ndarray, min_v: float) -> np.ndarray:
+    """Distance along each ray to the two end segments ``ends[k] -> ends[k] + span[:, k]``,
+    ``(n, 2)`` (inf where it misses): ``origin + v e = end + mu span`` with ``0 <= mu <= 1``."""
+    ax, ay = span[..., 0], span[..., 1]
+    ex, ey = ex[:, None], ey[:, None]
+    denom = ex * ay - ey * ax
+    rel = ends[None] - origin[:, None]  # (n, 2 ends, 2)
+    rx, ry = rel[..., 0], rel[..., 1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        v = _cross(rel, ab) / denom
-        mu = _cross(rel, e) / denom
+        v = (rx * ay - ry * ax) / denom
+        mu = (rx * ey - ry * ex) / denom
     hit = (np.abs(denom) > 1e-14) & (mu >= -1e-12) & (mu <= 1 + 1e-12) & (v > min_v)
     return np.where(hit, v, np.inf)
 
@@ -217,20 +221,18 @@ def exits_flat(
     if not converged.all():
         c = np.where(converged[:, None], c, edge_points(sheet, rows, u))
     rel_x, rel_y = c[:, 0] - fx, c[:, 1] - fy
-    g = rel_x * ey - rel_y * ex
-    ok = converged & (np.abs(g) <= 1e-9 * max(1.0, sheet.max_width))
+    ok = converged & (np.abs(rel_x * ey - rel_y * ex) <= 1e-9 * max(1.0, sheet.max_width))
     v_edge = rel_x * ex + rel_y * ey
     interior = (u > s0) & (u < s1)
     edge_ok = ok & (v_edge > min_v) & interior
     # Newton pinned at an end means the edge is not crossed between the ends;
     # anything else unsettled is scanned
-    pinned = ok | ~interior
-    retry = ~edge_ok & ~pinned
+    retry = interior & ~ok
     v_edge = np.where(edge_ok, v_edge, np.inf)
     u = np.where(edge_ok, u, np.nan)
     tangent = c[:, 2:]
-    e = np.stack([ex, ey], axis=-1)
     if retry.any():
+        e = np.stack([ex, ey], axis=-1)
         tangent = tangent.copy()
         for k, side in enumerate(SIGMA):
             again = retry & (rows == k)
@@ -242,48 +244,51 @@ def exits_flat(
                     idx = np.flatnonzero(again)[hit]
                     tangent[idx] = sheet.edge_and_derivative(side, u_scan[hit])[1]
 
-    # the two straight ends
-    corners = sheet.corner_array[rows]  # (n, 2 ends, 2 points, 2)
-    v_start = _segment_hits(start, e, corners[:, 0, 0], corners[:, 0, 1], min_v)
-    v_end = _segment_hits(start, e, corners[:, 1, 0], corners[:, 1, 1], min_v)
-    through = np.where(v_start < v_edge, EXIT_START, EXIT_EDGE)
-    v_exit = np.minimum(v_edge, v_start)
-    through = np.where(v_end < v_exit, EXIT_END, through)
-    v_exit = np.minimum(v_exit, v_end)
+    # the two straight ends, both at once; the first boundary met is the exit
+    # (on a tie the edge, then the start end: argmin takes the first)
+    ends, span = sheet.end_segments
+    span = span[rows]  # (n, 2 ends, 2): chi(s_end) - f(s_end)
+    distances = np.empty((s.size, 3))
+    distances[:, 0] = v_edge
+    distances[:, 1:] = _end_hits(start, ex, ey, ends, span, min_v)
+    through = np.argmin(distances, axis=1)
+    v_exit = np.take_along_axis(distances, through[:, None], axis=1)[:, 0]
 
     # a ruling that starts on an end: pointing out of the sheet it has no
     # length; running along the end segment it is that segment
-    tangential = ex * np.cos(theta_s) + ey * np.sin(theta_s)
-    along_tol = 1e-9
-    first = np.abs(s - s0) <= min_v
-    last = np.abs(s - s1) <= min_v
-    on_start = first & (np.abs(tangential) <= along_tol)
-    on_end = last & (np.abs(tangential) <= along_tol)
-    out_start = first & (tangential < -along_tol)
-    out_end = last & (tangential > along_tol)
-    out = out_start | out_end
-    on = on_start | on_end
-    if on.any() or out.any():
+    on_ends = (s <= s0 + min_v) | (s >= s1 - min_v)
+    fixed = None
+    if on_ends.any():
+        tangential = ex * np.cos(theta_s) + ey * np.sin(theta_s)
+        along_tol = 1e-9
+        first = np.abs(s - s0) <= min_v
+        last = np.abs(s - s1) <= min_v
+        on_start = first & (np.abs(tangential) <= along_tol)
+        on_end = last & (np.abs(tangential) <= along_tol)
+        out_start = first & (tangential < -along_tol)
+        out_end = last & (tangential > along_tol)
+        out = out_start | out_end
+        on = on_start | on_end
+        fixed = out | on
         widths = sheet.end_widths[rows]
         v_exit = np.where(out, 0.0, v_exit)
         v_exit = np.where(on_start, widths[:, 0], np.where(on_end, widths[:, 1], v_exit))
         through = np.where(out_start, EXIT_START, np.where(out_end, EXIT_END, through))
         through = np.where(on, EXIT_EDGE, through)  # it meets the edge at the corner
         u = np.where(on_start, s0, np.where(on_end, s1, u))
-    u = np.where(through == EXIT_EDGE, u, np.nan)
+    edge = through == EXIT_EDGE
+    u = np.where(edge, u, np.nan)
     # a ray that meets nothing cannot happen in a closed region; keep it finite
     v_exit = np.where(np.isfinite(v_exit), v_exit, 0.0)
 
     # d v_exit / d beta: the boundary's tangent at each exit point
-    end_tangent = corners[:, :, 1] - corners[:, :, 0]  # (n, 2 ends, 2)
-    tangent = np.where((through == EXIT_START)[:, None], end_tangent[:, 0],
-                       np.where((through == EXIT_END)[:, None], end_tangent[:, 1], tangent))
+    tangent = np.where(edge[:, None], tangent,
+                       np.where((through == EXIT_START)[:, None], span[:, 0], span[:, 1]))
     # e_beta = sigma (-e_y, e_x)
-    cross_e = ex * tangent[:, 1] - ey * tangent[:, 0]
-    cross_eb = -sigma * (ey * tangent[:, 1] + ex * tangent[:, 0])
-    dv = -v_exit * cross_eb / cross_e
-    fixed = out | on | ~np.isfinite(dv)
-    dv = np.where(fixed, 0.0, dv)
+    tx, ty = tangent[:, 0], tangent[:, 1]
+    dv = v_exit * sigma * (ey * ty + ex * tx) / (ex * ty - ey * tx)
+    bad = ~np.isfinite(dv)
+    dv = np.where(bad if fixed is None else bad | fixed, 0.0, dv)
     return FlatExits(v_exit, through.astype(np.int8), u, retry, dv)
 
 

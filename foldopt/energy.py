@@ -61,28 +61,35 @@ def ruling_length_weight(v_exit: np.ndarray, inv_v0: np.ndarray) -> np.ndarray:
 
 
 def ruling_length_weight_derivatives(
-    v_exit: np.ndarray, inv_v0: np.ndarray
+    v_exit: np.ndarray, inv_v0: np.ndarray, length: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``l`` and its exact partial derivatives ``dl/dv_exit``, ``dl/d(1/v0)``."""
+    """``l`` and its exact partial derivatives ``dl/dv_exit``, ``dl/d(1/v0)``.
+
+    With ``l = v_exit g(x)``, ``x = v_exit / v0``, ``h(x) = x g(x) = -log(1 - x)``
+    (or its continuation past the floor): ``dl/dv_exit = h'(x)`` and
+    ``dl/d(1/v0) = v_exit^2 g'(x)``, ``g' = (h' - g) / x``. ``length`` may be
+    passed when already known.
+    """
     x = v_exit * inv_v0
     xc = 1.0 - UPSILON_FLOOR
-    small = np.abs(x) < 1e-6
+    if length is None:
+        length = ruling_length_weight(v_exit, inv_v0)
     beyond = x >= xc
-    length = ruling_length_weight(v_exit, inv_v0)
-    xs = np.where(small | (x == 0), 1.0, x)
-    g = np.where(small, 1.0 + x / 2.0 + x * x / 3.0,
-                 length / np.where(v_exit == 0, 1.0, v_exit))
-    g = np.where(v_exit == 0, 1.0 + x / 2.0, g)
-    # g' = (h'(x) - g) / x with h = -log(1 - x) (or its continuation past xc)
     h_prime = np.where(beyond, 1.0 / UPSILON_FLOOR + (x - xc) / UPSILON_FLOOR**2,
                        1.0 / (1.0 - np.where(beyond, 0.0, x)))
-    g_prime = np.where(small, 0.5 + 2.0 * x / 3.0, (h_prime - g) / xs)
-    return length, g + v_exit * g_prime * inv_v0, v_exit * v_exit * g_prime
+    small = np.abs(x) < 1e-6
+    g = length / np.where(v_exit == 0, 1.0, v_exit)
+    g_prime = np.where(small, 0.5 + 2.0 * x / 3.0, (h_prime - g) / np.where(small, 1.0, x))
+    return length, h_prime, v_exit * v_exit * g_prime
 
 
-def ruling_energy(side: SideFields, v_exit: np.ndarray) -> np.ndarray:
-    """Bending energy per unit crease length, ``kappa_p^2 sin(beta) l`` [eq. 23]."""
-    return side.kappa_p_sq_sin_beta * ruling_length_weight(v_exit, side.inv_v0)
+def ruling_energy(side: SideFields, v_exit: np.ndarray,
+                  length: np.ndarray | None = None) -> np.ndarray:
+    """Bending energy per unit crease length, ``kappa_p^2 sin(beta) l`` [eq. 23]
+    (``l`` from :func:`ruling_length_weight` unless given)."""
+    if length is None:
+        length = ruling_length_weight(v_exit, side.inv_v0)
+    return side.kappa_p_sq_sin_beta * length
 
 
 def crease_energy_density(gamma: np.ndarray, *, K: float, gamma0: float) -> np.ndarray:
@@ -116,6 +123,10 @@ class Evaluation:
     @property
     def min_upsilon(self) -> float:
         return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
+
+
+_CREASE_FIELDS = tuple(f.name for f in fields(CreaseFields))
+_SIDE_FIELDS = tuple(f.name for f in fields(SideFields))[1:]  # all but sigma
 
 
 @dataclass(frozen=True)
@@ -268,7 +279,8 @@ class EnergyModel:
                 points = self._with_panels(breaks)
                 cf, sf = self._fields(points, local)
                 ex = self._exits(points, sf)
-            dens = ruling_energy(sf, ex.v_exit)
+            length = ruling_length_weight(ex.v_exit, sf.inv_v0)
+            dens = ruling_energy(sf, ex.v_exit, length)
             used = points.weights != 0
             bend_k = np.bincount(points.rows, np.where(used, points.weights * dens, 0.0),
                                  minlength=2)
@@ -280,7 +292,7 @@ class EnergyModel:
             grad = None
             ups_jac: dict[str, np.ndarray] = {}
             if gradient:
-                d_rho, d_ups = _local_derivatives(cf, sf, ex)
+                d_rho, d_ups = _local_derivatives(cf, sf, ex, length)
                 jac = _to_coefficients(d_ups[:, :n2], self._matrices2)
                 ups_jac = {"left": jac[:n], "right": jac[n:]}
                 grad = self._gradient(np.where(used, d_rho * points.weights, 0.0), points.vander)
@@ -290,12 +302,12 @@ class EnergyModel:
                         * np.sin(half)
                     grad[tau_coeffs.size:] += (self.weights * d_gamma) @ self.matrices[0]
         parts = (slice(0, n), slice(n, n2))
-        crease = CreaseFields(*(getattr(cf, f.name)[:n] for f in fields(CreaseFields)))
+        crease = CreaseFields(*(getattr(cf, name)[:n] for name in _CREASE_FIELDS))
         sides, exits, ups, dens_n, bend = {}, {}, {}, {}, {}
         for k, (name, sigma) in enumerate(SIGMA.items()):
             part = parts[k]
-            sides[name] = SideFields(sigma, *(getattr(sf, f.name)[part]
-                                              for f in fields(SideFields)[1:]))
+            sides[name] = SideFields(sigma, *(getattr(sf, field)[part]
+                                              for field in _SIDE_FIELDS))
             exits[name] = ex.side(k, part)
             ups[name] = ups2[part]
             dens_n[name] = dens[part]
@@ -454,11 +466,12 @@ class EnergyModel:
         # a root on an end (a ruling along the end segment) splits nothing
         crease = self.sheet.crease
         near = 1e-9 * max(1.0, crease.length)
-        out = []
-        for k in range(2):
-            xk = np.unique(x[side == k])
-            out.append(xk[(xk > crease.s0 + near) & (xk < crease.s1 - near)])
-        return out, bracketed
+        lo, hi = crease.s0 + near, crease.s1 - near
+        out: list[list[float]] = [[], []]
+        for k, root in zip(side.tolist(), x.tolist(), strict=True):
+            if lo < root < hi:
+                out[k].append(root)
+        return [np.array(sorted(set(roots))) for roots in out], bracketed
 
     def _corner_newton_step(self, side: np.ndarray, code: np.ndarray, x: np.ndarray,
                             local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -576,15 +589,15 @@ def _hermite_root(ha: float, hb: float, da: float, db: float, a: float,
     return a + t * d, ratio
 
 
-def _local_derivatives(cf: CreaseFields, sf: SideFields,
-                       ex: Exits | FlatExits) -> tuple[np.ndarray, np.ndarray]:
+def _local_derivatives(cf: CreaseFields, sf: SideFields, ex: Exits | FlatExits,
+                       length: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """d(ruling energy) and d(upsilon_exit) by the five local inputs, ``(5, n)`` each.
 
     Combined at the level of the four intermediates (``kappa_n, kappa_n',
     tau_side, tau_side'``), then carried to the local inputs in one step.
     """
     d = side_field_derivatives(cf, sf)
-    length, dl_dv, dl_dq = ruling_length_weight_derivatives(ex.v_exit, sf.inv_v0)
+    length, dl_dv, dl_dq = ruling_length_weight_derivatives(ex.v_exit, sf.inv_v0, length)
     dv = ex.dv_dbeta
     d_rho = (d.kappa_p_sq_sin_beta * length
              + sf.kappa_p_sq_sin_beta * (dl_dv * dv * d.beta + dl_dq * d.inv_v0))
