@@ -117,9 +117,7 @@ def composite_gauss(
     inner = np.unique(inner[(inner > s0) & (inner < s1)])
     edges = np.concatenate([[s0], inner, [s1]])
     if per_panel:  # every panel alike: one vectorized map
-        x, w = _leggauss(per_panel)
-        a, half = edges[:-1, None], 0.5 * np.diff(edges)[:, None]
-        return (a + half * (x + 1.0)).ravel(), (half * w).ravel()
+        return panel_gauss(edges[:-1], edges[1:], _leggauss(per_panel))
     s_all, w_all = [], []
     for a, b in itertools.pairwise(edges):
         n = per_panel or max(8, round(nodes * (b - a) / (s1 - s0)))
@@ -127,3 +125,12 @@ def composite_gauss(
         s_all.append(s)
         w_all.append(w)
     return np.concatenate(s_all), np.concatenate(w_all)
+
+
+def panel_gauss(lower: np.ndarray, upper: np.ndarray,
+                rule: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The Gauss-Legendre ``rule`` (nodes, weights on ``[-1, 1]``) on each panel
+    ``[lower[i], upper[i]]``, in one vectorized map; panels in order."""
+    x, w = rule
+    a, half = lower[:, None], 0.5 * (upper - lower)[:, None]
+    return (a + half * (x + 1.0)).ravel(), (half * w).ravel()

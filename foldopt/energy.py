@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from foldopt.basis import LegendreBasis, composite_gauss
+from foldopt.basis import LegendreBasis, _leggauss, composite_gauss, panel_gauss
 from foldopt.crease import SIGMA, Sheet
 from foldopt.domain import EXIT_END, EXIT_START, Exits, FlatExits, exits_flat
 from foldopt.fields import (
@@ -133,24 +133,48 @@ _SIDE_FIELDS = tuple(f.name for f in fields(SideFields))[1:]  # all but sigma
 class QuadraturePoints:
     """The crease points one evaluation works on, both sides stacked.
 
-    First the ``2 nodes`` constraint nodes (left, then right), then the
-    crease ends of each side (left ``s0, s1``, right ``s0, s1``; weight 0),
-    then the panel nodes of the sides whose bending quadrature is split at
-    breakpoints. ``weights`` are the bending quadrature weights: a split
-    side's nodes carry 0 and its panel nodes carry the composite rule.
-    Everything is evaluated on all points in one vectorized pass.
+    First the crease ends of each side (left ``s0, s1``, right ``s0, s1``;
+    weight 0: their fields serve the corner search, their rulings nothing),
+    then the ``2 nodes`` constraint nodes (left, then right), then the panel
+    nodes of the sides whose bending quadrature is split at breakpoints.
+    ``weights`` are the bending quadrature weights: a split side's nodes
+    carry 0 and its panel nodes carry the composite rule.
+    Everything is evaluated on all points in one vectorized pass. The float
+    data sit in one array (``data``, rows :attr:`ROWS`) so that adding
+    panels is one concatenation.
     """
 
-    s: np.ndarray
     rows: np.ndarray
-    sigma: np.ndarray
-    weights: np.ndarray
     vander: np.ndarray
-    kappa_g: np.ndarray
-    kappa_g_prime: np.ndarray
-    theta: np.ndarray
-    theta_s: np.ndarray
-    start: np.ndarray
+    data: np.ndarray
+
+    #: the rows of ``data``
+    ROWS = ("s", "sigma", "weights", "kappa_g", "kappa_g_prime", "theta", "theta_s",
+            "start_x", "start_y")
+
+    s = property(lambda self: self.data[0])
+    sigma = property(lambda self: self.data[1])
+    weights = property(lambda self: self.data[2])
+    kappa_g = property(lambda self: self.data[3])
+    kappa_g_prime = property(lambda self: self.data[4])
+    theta = property(lambda self: self.data[5])
+    theta_s = property(lambda self: self.data[6])
+    start = property(lambda self: self.data[7:9].T)
+
+    @property
+    def rulings(self) -> QuadraturePoints:
+        """The points without the four ends: those whose rulings count."""
+        return QuadraturePoints(self.rows[_ENDS:], self.vander[_ENDS:], self.data[:, _ENDS:])
+
+
+#: the crease ends lead the :class:`QuadraturePoints`
+_ENDS = 4
+
+
+def _without_ends(fields_: CreaseFields | SideFields) -> CreaseFields | SideFields:
+    """Fields on :attr:`QuadraturePoints.rulings` from fields on all the points."""
+    names = _CREASE_FIELDS if isinstance(fields_, CreaseFields) else ("sigma", *_SIDE_FIELDS)
+    return type(fields_)(*(getattr(fields_, name)[_ENDS:] for name in names))
 
 
 class EnergyModel:
@@ -209,24 +233,34 @@ class EnergyModel:
         ends_matrices = self.basis.matrices(ends)
         kappa_e = np.broadcast_to(crease.kappa_g(ends), ends.shape).astype(float)
         kappa_prime_e = np.broadcast_to(crease.kappa_g_prime(ends), ends.shape).astype(float)
-        rows = np.concatenate([np.repeat([0, 1], n), [0, 0, 1, 1]])
+        rows = np.concatenate([[0, 0, 1, 1], np.repeat([0, 1], n)])
         self._base = QuadraturePoints(
-            s=np.concatenate([self.s, self.s, ends, ends]),
             rows=rows,
-            sigma=1.0 - 2.0 * rows,
-            weights=np.concatenate([self.weights, self.weights, np.zeros(4)]),
-            vander=np.vstack([self.matrices[0]] * 2 + [ends_matrices[0]] * 2),
-            kappa_g=np.concatenate([self.kappa_g, self.kappa_g, kappa_e, kappa_e]),
-            kappa_g_prime=np.concatenate([np.asarray(self.kappa_g_prime, dtype=float)] * 2
-                                         + [kappa_prime_e] * 2),
-            theta=np.concatenate([self.theta, self.theta, theta_e, theta_e]),
-            theta_s=np.concatenate([theta_s, theta_s, theta_e, theta_e]),
-            start=np.concatenate([start, start, start_e, start_e]),
+            vander=np.vstack([ends_matrices[0]] * 2 + [self.matrices[0]] * 2),
+            data=np.stack([
+                np.concatenate([ends, ends, self.s, self.s]),
+                1.0 - 2.0 * rows,
+                np.concatenate([np.zeros(4), self.weights, self.weights]),
+                np.concatenate([kappa_e, kappa_e, self.kappa_g, self.kappa_g]),
+                np.concatenate([kappa_prime_e] * 2
+                               + [np.asarray(self.kappa_g_prime, dtype=float)] * 2),
+                np.concatenate([theta_e, theta_e, self.theta, self.theta]),
+                np.concatenate([theta_e, theta_e, theta_s, theta_s]),
+                *np.concatenate([start_e, start_e, start, start]).T,
+            ]),
         )
+        # the base data with the node weights of the split sides zeroed, per split
+        self._base_data: dict[tuple[int, ...], np.ndarray] = {}
+        for split in ((0,), (1,), (0, 1)):
+            data = self._base.data.copy()
+            for k in split:
+                data[2, _ENDS + k * n:_ENDS + (k + 1) * n] = 0.0
+            self._base_data[split] = data
+        self._panel_rule = _leggauss(self.panel_size)
         self._matrices2 = [np.vstack([m, m]) for m in self.matrices]
         # per side, [s0, nodes, s1] as indices into the base points, for the corner search
-        self._ext_index = np.stack([np.concatenate([[2 * n + 2 * k], k * n + np.arange(n),
-                                                    [2 * n + 2 * k + 1]]) for k in range(2)])
+        self._ext_index = np.stack([np.concatenate([[2 * k], _ENDS + k * n + np.arange(n),
+                                                    [2 * k + 1]]) for k in range(2)])
         self._ext_s = np.concatenate([[crease.s0], self.s, [crease.s1]])
         ext_theta = np.concatenate([[theta_e[0]], theta_s, [theta_e[1]]])
         self._ext_cos_theta = np.cos(ext_theta)
@@ -271,13 +305,15 @@ class EnergyModel:
             breaks, bracketed = self._corner_roots(sf_b, local)
             points = self._with_panels(breaks)
             cf, sf = (cf_b, sf_b) if points is base else self._fields(points, local)
+            cf, sf, points = _without_ends(cf), _without_ends(sf), points.rulings
             ex = self._exits(points, sf)
-            cos_e = sf_b.cos_beta[n2:n2 + 4].reshape(2, 2)
+            cos_e = sf_b.cos_beta[:_ENDS].reshape(2, 2)
             grazing = self._grazing(ex.through[:n2], cos_e, bracketed, tau_coeffs, gamma_coeffs)
             if grazing is not None:
                 breaks = [np.union1d(b, g) for b, g in zip(breaks, grazing, strict=True)]
                 points = self._with_panels(breaks)
                 cf, sf = self._fields(points, local)
+                cf, sf, points = _without_ends(cf), _without_ends(sf), points.rulings
                 ex = self._exits(points, sf)
             length = ruling_length_weight(ex.v_exit, sf.inv_v0)
             dens = ruling_energy(sf, ex.v_exit, length)
@@ -350,38 +386,37 @@ class EnergyModel:
 
     def _with_panels(self, breaks: list[np.ndarray]) -> QuadraturePoints:
         """The base points, plus composite Gauss panels on each side with breakpoints."""
-        split = [k for k in range(2) if breaks[k].size]
+        split = tuple(k for k in range(2) if breaks[k].size)
         base = self._base
         if not split:
             return base
         crease = self.sheet.crease
-        n = self._n
-        weights = base.weights.copy()
-        s_all, w_all, rows_all = [], [], []
-        for k in split:
-            s, w = composite_gauss(crease.s0, crease.s1,
-                                   np.concatenate([breaks[k], self.inflections]), 0,
-                                   per_panel=self.panel_size)
-            weights[k * n:(k + 1) * n] = 0.0
-            s_all.append(s)
-            w_all.append(w)
-            rows_all.append(np.full(s.size, k))
-        s, w, rows = np.concatenate(s_all), np.concatenate(w_all), np.concatenate(rows_all)
+        s0, s1 = crease.s0, crease.s1
+        lower, upper, sides = [], [], []
+        inflections = self.inflections.tolist()
+        for k in split:  # a handful of panels: their edges in plain Python
+            edges = [s0, *sorted({x for x in breaks[k].tolist() + inflections if s0 < x < s1}),
+                     s1]
+            lower += edges[:-1]
+            upper += edges[1:]
+            sides += [k] * (len(edges) - 1)
+        s, w = panel_gauss(np.array(lower), np.array(upper), self._panel_rule)
+        rows = np.repeat(sides, self.panel_size)
         theta, fx, fy, _, _ = self._crease_at(s)
-        k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
-        kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape).astype(float)
-        vander = self.basis.vander(s)
+        panel = np.empty((len(QuadraturePoints.ROWS), s.size))
+        panel[0] = s
+        panel[1] = 1.0 - 2.0 * rows
+        panel[2] = w
+        panel[3] = crease.kappa_g(s)
+        panel[4] = crease.kappa_g_prime(s)
+        panel[5] = theta
+        panel[6] = theta
+        panel[7] = fx
+        panel[8] = fy
         return QuadraturePoints(
-            s=np.concatenate([base.s, s]),
             rows=np.concatenate([base.rows, rows]),
-            sigma=np.concatenate([base.sigma, 1.0 - 2.0 * rows]),
-            weights=np.concatenate([weights, w]),
-            vander=np.vstack([base.vander, vander]),
-            kappa_g=np.concatenate([base.kappa_g, k]),
-            kappa_g_prime=np.concatenate([base.kappa_g_prime, kp]),
-            theta=np.concatenate([base.theta, theta]),
-            theta_s=np.concatenate([base.theta_s, theta]),
-            start=np.concatenate([base.start, np.stack([fx, fy], axis=-1)]),
+            vander=np.vstack([base.vander, self.basis.vander(s)]),
+            data=np.concatenate([self._base_data[split], panel], axis=1),
         )
 
     # ----------------------------------------------------------------------------------
@@ -477,9 +512,7 @@ class EnergyModel:
                             local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The step of one exact Newton iteration on ``h`` (see :meth:`_corner_roots`);
         0 where it would leave ``[a, b]``."""
-        crease = self.sheet.crease
-        theta, fx, fy, _, kp = self._crease_at(x)
-        k = np.broadcast_to(crease.kappa_g(x), x.shape).astype(float)
+        theta, fx, fy, k, kp = self._crease_at(x)  # from the table: kappa_g to ~1e-12
         sigma = 1.0 - 2.0 * side
         values = (self.basis.vander(x) @ local).T
         sf = side_fields(crease_fields_from_values(k, kp, *values), sigma)
@@ -502,6 +535,8 @@ class EnergyModel:
         grazing the (concave) edge, where ``v_exit`` jumps; the latter are
         located here by sectioning on the exit class. ``None`` if there are none.
         """
+        if not through.any() and (cos_e[:, 0] >= 0).all() and (cos_e[:, 1] <= 0).all():
+            return None  # every ruling leaves by the edge, and so do those on the ends
         n = self._n
         inside = through.reshape(2, n)[:, None, :] == self._end_codes  # (side, end, n)
         # the ruling on an end itself: out of the sheet means its neighbours leave by that end

@@ -115,7 +115,7 @@ def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
     ev = model.evaluate(tau, gamma)
     crease = model.sheet.crease
     total = 0
-    for k, (side, sigma) in enumerate(SIGMA.items()):
+    for side, sigma in SIGMA.items():
 
         def beta_at(x, sigma=sigma):
             with np.errstate(all="ignore"):
