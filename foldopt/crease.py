@@ -370,7 +370,8 @@ class Sheet:
     def edge_table(self) -> HermiteTable | None:
         """Fast table of both free edges: rows 0 (left) and 1 (right) of a stacked table.
 
-        Components ``chi_x, chi_y`` and their derivatives, quintic Hermite on a
+        Components ``chi_x, chi_y``, their derivatives and (for the exit search's
+        first guess only; not checked) second derivatives, quintic Hermite on a
         uniform grid from the exact ``chi``, ``chi'`` and ``chi''`` (``w''``
         from a Chebyshev fit of ``w'``), checked against them to ~1e-14;
         ``None`` if an edge is not smooth enough (then it is evaluated exactly).
@@ -406,7 +407,7 @@ class Sheet:
             exact[side] = chi_derivatives
         cells = crease.table_start_cells
         while True:  # the same grid for both sides
-            tables = [build_table(crease.s0, crease.s1, exact[side], min_cells=cells)
+            tables = [build_table(crease.s0, crease.s1, exact[side], min_cells=cells, orders=2)
                       for side in SIGMA]
             if any(t is None for t in tables):
                 return None

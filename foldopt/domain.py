@@ -136,7 +136,8 @@ def edge_points(sheet: Sheet, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``chi`` and ``chi'`` of the edges at ``u``: ``(len(u), 4)`` = x, y, x', y'.
 
     ``rows`` is 0 (left) or 1 (right) per point. From the sheet's fast table
-    (accurate to ~1e-14) when it has one, else exactly.
+    (accurate to ~1e-14) when it has one, else exactly. The table also gives
+    ``chi''`` (columns 4, 5: x'', y''; a guide only, not checked to 1e-14).
     """
     table = sheet.edge_table
     if table is not None:
@@ -148,6 +149,45 @@ def edge_points(sheet: Sheet, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
             chi, dchi = sheet.edge_and_derivative(side, u[mask])
             out[mask, :2], out[mask, 2:] = chi, dchi
     return out
+
+
+def _first_guess(c: np.ndarray, s: np.ndarray, fx: np.ndarray, fy: np.ndarray,
+                 ex: np.ndarray, ey: np.ndarray, offset: np.ndarray, s0: float,
+                 s1: float) -> np.ndarray:
+    """Where each ruling from ``f(s)`` along ``e`` first meets a model of the edge at ``s``.
+
+    ``c``: ``chi``, ``chi'`` (and ``chi''``, from a table built with second
+    derivatives) at ``s``, per ruling. With ``chi''`` the model is the edge's
+    osculating circle at ``chi(s)``: the ray's first crossing with it, mapped
+    back to ``u`` by the arc length, is exact for a circular edge (a circular
+    crease of constant width) and second-order accurate otherwise. Where
+    there is no ``chi''``, the circle is nearly straight, the ray misses it,
+    or the crossing lies more than a quarter turn away: the tangent line
+    (Newton's first step, ``s - g / g'``).
+    """
+    g = c[:, 0] * ey - c[:, 1] * ex - offset
+    dg = c[:, 2] * ey - c[:, 3] * ex
+    u = s - np.divide(g, dg, out=np.zeros_like(g), where=dg != 0.0)
+    if c.shape[1] >= 6:
+        px, py, dx, dy = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        bend = dx * c[:, 5] - dy * c[:, 4]  # cross(chi', chi'')
+        speed2 = dx * dx + dy * dy
+        # centre C = chi + N_e / kappa_e = chi + (-chi'_y, chi'_x) speed^2 / bend
+        fac = np.divide(speed2, bend, out=np.zeros_like(bend), where=bend != 0.0)
+        cx, cy = px - dy * fac, py + dx * fac
+        qx, qy = fx - cx, fy - cy
+        b = qx * ex + qy * ey
+        gap = qx * qx + qy * qy - speed2 * fac * fac  # |f - C|^2 - R^2
+        root = np.sqrt(np.maximum(b * b - gap, 0.0))
+        v = np.where(gap > 0.0, -b - root, -b + root)  # the first crossing ahead
+        hx, hy = fx + v * ex - cx, fy + v * ey - cy
+        rx, ry = px - cx, py - cy
+        turn = np.arctan2(rx * hy - ry * hx, rx * hx + ry * hy)  # from chi(s), about C
+        # the curvature radius against the crease's length: nearly straight is linear
+        curved = np.abs(bend) * (s1 - s0) > 1e-6 * speed2 * np.sqrt(speed2)
+        use = curved & (b * b >= gap) & (v > 0.0) & (np.abs(turn) <= 0.5 * np.pi)
+        u = np.where(use, s + turn * fac, u)
+    return np.minimum(np.maximum(u, s0), s1)
 
 
 @dataclass(frozen=True)
@@ -192,15 +232,16 @@ def exits_flat(
     fx, fy = start[:, 0], start[:, 1]
     min_v = 1e-12 * max(1.0, crease.length)
 
-    # the edge, by Newton on g(u) = cross(chi(u) - f(s), e) from the ruling's own s
-    # (first step: the linearized edge), u clamped to [s0, s1]. Done when every
+    # the edge, by Newton on g(u) = cross(chi(u) - f(s), e), u clamped to [s0, s1],
+    # from a first guess at the ruling's own s (see _first_guess). Done when every
     # step is below tol, or once the largest step is below `settle` and fell by
     # 100x or more on the last step (quadratic convergence: the error left is
     # ~(step)^2 / scale, below 1e-15)
     scale = max(1.0, crease.length)
-    tol, settle = 1e-12 * scale, 1e-9 * scale
+    tol = 1e-12 * scale
+    settle = 1e-9 * scale if sheet.edge_table is not None else tol
     offset = fx * ey - fy * ex  # cross(f(s), e)
-    u = s
+    u = _first_guess(edge_points(sheet, rows, s), s, fx, fy, ex, ey, offset, s0, s1)
     largest = np.inf
     for _ in range(_NEWTON_STEPS):
         c = edge_points(sheet, rows, u)
@@ -214,12 +255,16 @@ def exits_flat(
         if largest <= tol or (largest <= settle and largest <= 0.01 * previous):
             break
     converged = np.abs(du) <= (settle if largest <= settle else tol)
-    # chi at the last u: where converged, to second order in the last step
-    # (|du| <= settle), so no new evaluation
-    c = c.copy()
-    c[:, :2] += du[:, None] * c[:, 2:]
+    # chi and chi' at the last u: where converged, to second order in the last
+    # step (|du| <= settle), so no new evaluation (chi'' for chi' from a table;
+    # evaluated exactly, the search runs to tol)
+    if c.shape[1] >= 6:
+        c = c[:, :4] + du[:, None] * c[:, 2:]
+    else:
+        c = c.copy()
+        c[:, :2] += du[:, None] * c[:, 2:]
     if not converged.all():
-        c = np.where(converged[:, None], c, edge_points(sheet, rows, u))
+        c = np.where(converged[:, None], c, edge_points(sheet, rows, u)[:, :4])
     rel_x, rel_y = c[:, 0] - fx, c[:, 1] - fy
     ok = converged & (np.abs(rel_x * ey - rel_y * ex) <= 1e-9 * max(1.0, sheet.max_width))
     v_edge = rel_x * ex + rel_y * ey

@@ -60,7 +60,14 @@ def test_tables_match_the_exact_crease_and_edges(name):
         chi, dchi = sheet.edge_and_derivative(side, u)
         e = sheet.edge_table(u, np.full(u.shape, k))
         np.testing.assert_allclose(e[:, :2], chi, rtol=0, atol=1e-13 * scale)
-        np.testing.assert_allclose(e[:, 2:], dchi, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(e[:, 2:4], dchi, rtol=0, atol=1e-11)
+        # chi'' (a guide for the exit search's first guess) against central differences
+        h = 1e-5
+        inner = (u > crease.s0 + h) & (u < crease.s1 - h)
+        rows = np.full(inner.sum(), k)
+        fd = (sheet.edge_table(u[inner] + h, rows)[:, 2:4]
+              - sheet.edge_table(u[inner] - h, rows)[:, 2:4]) / (2 * h)
+        np.testing.assert_allclose(e[inner, 4:6], fd, rtol=0, atol=1e-6)
 
 
 def test_rough_width_falls_back_to_exact_evaluation():
