@@ -126,6 +126,17 @@ class HermiteTable:
         coef = np.take(self._flat, i, axis=0)  # (n, 6, ncomp)
         return np.matmul(powers.T[:, None, :], coef)[:, 0]
 
+    def select(self, components: list[int]) -> HermiteTable:
+        """The table of some of the components only (all orders kept)."""
+        width = self.coef.shape[-1] // self.width
+        columns = [order * self.width + c for order in range(width) for c in components]
+        out = object.__new__(HermiteTable)
+        out.__dict__.update(self.__dict__)
+        out.width = len(components)
+        out.coef = np.ascontiguousarray(self.coef[..., columns])
+        out._flat = out.coef.reshape(-1, *out.coef.shape[-2:])
+        return out
+
     @classmethod
     def stacked(cls, tables: list[HermiteTable]) -> HermiteTable:
         """Tables on the same grid, selected per point by ``rows``."""
@@ -271,15 +282,25 @@ class FlatCrease:
         """
         if len(self.stacked) > _TABLE_MAX_SERIES:
             return None  # a rough kappa_g: the series is long and no table would pass
-        scale = 2.0 / (self.s1 - self.s0)
-        d1 = C.chebder(self.stacked, axis=0) * scale
-        d2 = C.chebder(d1, axis=0) * scale if len(d1) > 1 else np.zeros((1, 3))
+        return build_table(self.s0, self.s1, self.series_derivatives,
+                           min_cells=self.table_start_cells, orders=2)
 
-        def exact(s: np.ndarray):
-            t = (2.0 * s - (self.s0 + self.s1)) / (self.s1 - self.s0)
-            return (C.chebval(t, self.stacked).T, C.chebval(t, d1).T, C.chebval(t, d2).T)
+    def series_derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta, x, y)``, their first and second derivatives from the Chebyshev
+        series, each ``(len(s), 3)``."""
+        t = (2.0 * s - (self.s0 + self.s1)) / (self.s1 - self.s0)
+        return (C.chebval(t, self.stacked).T, C.chebval(t, self._series_d1).T,
+                C.chebval(t, self._series_d2).T)
 
-        return build_table(self.s0, self.s1, exact, min_cells=self.table_start_cells, orders=2)
+    @cached_property
+    def _series_d1(self) -> np.ndarray:
+        return C.chebder(self.stacked, axis=0) * (2.0 / (self.s1 - self.s0))
+
+    @cached_property
+    def _series_d2(self) -> np.ndarray:
+        d1 = self._series_d1
+        return (C.chebder(d1, axis=0) * (2.0 / (self.s1 - self.s0)) if len(d1) > 1
+                else np.zeros((1, 3)))
 
     @property
     def table_start_cells(self) -> int:
@@ -371,10 +392,23 @@ class Sheet:
         """Fast table of both free edges: rows 0 (left) and 1 (right) of a stacked table.
 
         Components ``chi_x, chi_y``, their derivatives and (for the exit search's
-        first guess only; not checked) second derivatives, quintic Hermite on a
-        uniform grid from the exact ``chi``, ``chi'`` and ``chi''`` (``w''``
-        from a Chebyshev fit of ``w'``), checked against them to ~1e-14;
-        ``None`` if an edge is not smooth enough (then it is evaluated exactly).
+        first guess only; not checked) second derivatives: the edge part of
+        :attr:`sheet_table`. ``None`` if an edge is not smooth enough (then it
+        is evaluated exactly).
+        """
+        table = self.sheet_table
+        return None if table is None else table.select([3, 4])
+
+    @cached_property
+    def sheet_table(self) -> HermiteTable | None:
+        """Fast table of the crease and a free edge, per side (rows 0 left, 1 right).
+
+        Components ``theta, x, y, chi_x, chi_y``, their derivatives and second
+        derivatives (these only a guide, not checked), quintic Hermite on a
+        uniform grid from the crease's Chebyshev series and the exact ``chi``,
+        ``chi'`` and ``chi''`` (``w''`` from a Chebyshev fit of ``w'``), checked
+        against them to ~1e-14; ``None`` if an edge is not smooth enough.
+        One evaluation gives a crease point and the edge point beside it.
         """
         crease = self.crease
         if len(crease.stacked) > _TABLE_MAX_SERIES:
@@ -402,7 +436,9 @@ class Sheet:
                 kp = np.broadcast_to(crease.kappa_g_prime(s), s.shape)
                 ddchi = ((-sigma * (2.0 * wp * k + w * kp))[:, None] * T
                          + ((1.0 - sigma * w * k) * k + sigma * second(s))[:, None] * N)
-                return chi, dchi, ddchi
+                values, first, second_ = crease.series_derivatives(s)
+                return (np.hstack([values, chi]), np.hstack([first, dchi]),
+                        np.hstack([second_, ddchi]))
 
             exact[side] = chi_derivatives
         cells = crease.table_start_cells

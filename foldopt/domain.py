@@ -214,6 +214,8 @@ def exits_flat(
     theta: np.ndarray,
     theta_s: np.ndarray,
     start: np.ndarray,
+    *,
+    edge_at_s: np.ndarray | None = None,
 ) -> FlatExits:
     """:func:`ruling_exits` for rulings of both sides in one vectorized pass.
 
@@ -223,6 +225,8 @@ def exits_flat(
     s, beta, theta : crease point, ruling angle and the tangent angle used for
         the ruling direction.
     theta_s, start : the crease's own tangent angle and position ``f(s)``.
+    edge_at_s : optional, :func:`edge_points` at ``(rows, s)`` when already known
+        (they do not depend on the fold).
     """
     crease = sheet.crease
     s0, s1 = crease.s0, crease.s1
@@ -241,7 +245,9 @@ def exits_flat(
     tol = 1e-12 * scale
     settle = 1e-9 * scale if sheet.edge_table is not None else tol
     offset = fx * ey - fy * ex  # cross(f(s), e)
-    u = _first_guess(edge_points(sheet, rows, s), s, fx, fy, ex, ey, offset, s0, s1)
+    if edge_at_s is None:
+        edge_at_s = edge_points(sheet, rows, s)
+    u = _first_guess(edge_at_s, s, fx, fy, ex, ey, offset, s0, s1)
     largest = np.inf
     for _ in range(_NEWTON_STEPS):
         c = edge_points(sheet, rows, u)

@@ -19,7 +19,7 @@ import numpy as np
 
 from foldopt.basis import LegendreBasis, _leggauss, composite_gauss, panel_gauss
 from foldopt.crease import SIGMA, Sheet
-from foldopt.domain import EXIT_END, EXIT_START, Exits, FlatExits, exits_flat
+from foldopt.domain import EXIT_END, EXIT_START, Exits, FlatExits, edge_points, exits_flat
 from foldopt.fields import (
     CreaseFields,
     SideFields,
@@ -150,7 +150,7 @@ class QuadraturePoints:
 
     #: the rows of ``data``
     ROWS = ("s", "sigma", "weights", "kappa_g", "kappa_g_prime", "theta", "theta_s",
-            "start_x", "start_y")
+            "start_x", "start_y", "chi_x", "chi_y", "chi_x'", "chi_y'", "chi_x''", "chi_y''")
 
     s = property(lambda self: self.data[0])
     sigma = property(lambda self: self.data[1])
@@ -160,6 +160,8 @@ class QuadraturePoints:
     theta = property(lambda self: self.data[5])
     theta_s = property(lambda self: self.data[6])
     start = property(lambda self: self.data[7:9].T)
+    #: the edge beside each point: ``chi``, ``chi'``, ``chi''`` at ``s`` (0 where unknown)
+    edge_at_s = property(lambda self: self.data[9:15].T)
 
     @property
     def rulings(self) -> QuadraturePoints:
@@ -169,6 +171,15 @@ class QuadraturePoints:
 
 #: the crease ends lead the :class:`QuadraturePoints`
 _ENDS = 4
+
+
+def _edge_rows(sheet: Sheet, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``chi``, ``chi'``, ``chi''`` of the edge at ``s`` as rows ``(6, n)`` (``chi''``
+    0 where the edge has no table)."""
+    out = np.zeros((6, s.size))
+    c = edge_points(sheet, rows, s)
+    out[: c.shape[1]] = c.T
+    return out
 
 
 def _without_ends(fields_: CreaseFields | SideFields) -> CreaseFields | SideFields:
@@ -234,11 +245,12 @@ class EnergyModel:
         kappa_e = np.broadcast_to(crease.kappa_g(ends), ends.shape).astype(float)
         kappa_prime_e = np.broadcast_to(crease.kappa_g_prime(ends), ends.shape).astype(float)
         rows = np.concatenate([[0, 0, 1, 1], np.repeat([0, 1], n)])
+        s_base = np.concatenate([ends, ends, self.s, self.s])
         self._base = QuadraturePoints(
             rows=rows,
             vander=np.vstack([ends_matrices[0]] * 2 + [self.matrices[0]] * 2),
             data=np.stack([
-                np.concatenate([ends, ends, self.s, self.s]),
+                s_base,
                 1.0 - 2.0 * rows,
                 np.concatenate([np.zeros(4), self.weights, self.weights]),
                 np.concatenate([kappa_e, kappa_e, self.kappa_g, self.kappa_g]),
@@ -247,6 +259,7 @@ class EnergyModel:
                 np.concatenate([theta_e, theta_e, self.theta, self.theta]),
                 np.concatenate([theta_e, theta_e, theta_s, theta_s]),
                 *np.concatenate([start_e, start_e, start, start]).T,
+                *_edge_rows(sheet, rows, s_base),
             ]),
         )
         # the base data with the node weights of the split sides zeroed, per split
@@ -257,7 +270,11 @@ class EnergyModel:
                 data[2, _ENDS + k * n:_ENDS + (k + 1) * n] = 0.0
             self._base_data[split] = data
         self._panel_rule = _leggauss(self.panel_size)
-        self._matrices2 = [np.vstack([m, m]) for m in self.matrices]
+        V, V1, V2 = (np.vstack([m, m]) for m in self.matrices[:3])
+        Z = np.zeros_like(V)
+        #: d(local input)/d(coefficients) at the nodes of both sides, (5, 2 nodes, 2 size)
+        self._local_blocks = np.stack([np.hstack(pair) for pair in
+                                       ((V, Z), (V1, Z), (Z, V), (Z, V1), (Z, V2))])
         # per side, [s0, nodes, s1] as indices into the base points, for the corner search
         self._ext_index = np.stack([np.concatenate([[2 * k], _ENDS + k * n + np.arange(n),
                                                     [2 * k + 1]]) for k in range(2)])
@@ -329,12 +346,13 @@ class EnergyModel:
             ups_jac: dict[str, np.ndarray] = {}
             if gradient:
                 d_rho, d_ups = _local_derivatives(cf, sf, ex, length)
-                jac = _to_coefficients(d_ups[:, :n2], self._matrices2)
+                # the chain rule through the basis, node by node: (5, n) -> (n, 2 size)
+                jac = np.einsum("rn,rnc->nc", d_ups[:, :n2], self._local_blocks)
                 ups_jac = {"left": jac[:n], "right": jac[n:]}
                 grad = self._gradient(np.where(used, d_rho * points.weights, 0.0), points.vander)
                 if self.crease_energy:
                     half = 0.5 * cf.gamma[:n]
-                    d_gamma = -0.5 * self.K * (np.cos(half) - np.cos(0.5 * self.gamma0)) \
+                    d_gamma = -0.5 * self.K * (np.cos(half) - math.cos(0.5 * self.gamma0)) \
                         * np.sin(half)
                     grad[tau_coeffs.size:] += (self.weights * d_gamma) @ self.matrices[0]
         parts = (slice(0, n), slice(n, n2))
@@ -382,7 +400,7 @@ class EnergyModel:
 
     def _exits(self, points: QuadraturePoints, sf: SideFields) -> FlatExits:
         return exits_flat(self.sheet, points.rows, points.s, sf.beta, points.theta,
-                          points.theta_s, points.start)
+                          points.theta_s, points.start, edge_at_s=points.edge_at_s)
 
     def _with_panels(self, breaks: list[np.ndarray]) -> QuadraturePoints:
         """The base points, plus composite Gauss panels on each side with breakpoints."""
@@ -402,17 +420,21 @@ class EnergyModel:
             sides += [k] * (len(edges) - 1)
         s, w = panel_gauss(np.array(lower), np.array(upper), self._panel_rule)
         rows = np.repeat(sides, self.panel_size)
-        theta, fx, fy, _, _ = self._crease_at(s)
         panel = np.empty((len(QuadraturePoints.ROWS), s.size))
+        table = self.sheet.sheet_table
+        if table is not None:  # the crease and the edge beside it in one evaluation
+            r = table(s, rows)
+            panel[5], panel[7], panel[8] = r[:, 0], r[:, 1], r[:, 2]
+            panel[9:15] = r[:, [3, 4, 8, 9, 13, 14]].T
+        else:
+            panel[5], panel[7], panel[8], _, _ = self._crease_at(s)
+            panel[9:15] = _edge_rows(self.sheet, rows, s)
         panel[0] = s
         panel[1] = 1.0 - 2.0 * rows
         panel[2] = w
         panel[3] = crease.kappa_g(s)
         panel[4] = crease.kappa_g_prime(s)
-        panel[5] = theta
-        panel[6] = theta
-        panel[7] = fx
-        panel[8] = fy
+        panel[6] = panel[5]
         return QuadraturePoints(
             rows=np.concatenate([base.rows, rows]),
             vander=np.vstack([base.vander, self.basis.vander(s)]),
@@ -639,21 +661,3 @@ def _local_derivatives(cf: CreaseFields, sf: SideFields, ex: Exits | FlatExits,
     d_ups = -(dv * sf.inv_v0 * d.beta + ex.v_exit * d.inv_v0)
     both = local_input_derivatives(cf, sf.sigma, np.stack([d_rho, d_ups], axis=1))
     return both[:, 0], both[:, 1]
-
-
-def _to_coefficients(d_local: np.ndarray, matrices: list[np.ndarray],
-                     weights: np.ndarray | None = None) -> np.ndarray:
-    """Chain rule through the basis: local rows ``(5, n)`` -> coefficients.
-
-    With ``weights``: the gradient of ``sum(w * f)``, shape ``(2 size,)``;
-    without: the Jacobian of ``f`` at each node, shape ``(n, 2 size)``.
-    """
-    V, V1, V2 = matrices[:3]
-    if weights is not None:
-        d_local = d_local * weights
-        tau = d_local[0] @ V + d_local[1] @ V1
-        gamma = d_local[2] @ V + d_local[3] @ V1 + d_local[4] @ V2
-        return np.concatenate([tau, gamma])
-    tau = d_local[0][:, None] * V + d_local[1][:, None] * V1
-    gamma = d_local[2][:, None] * V + d_local[3][:, None] * V1 + d_local[4][:, None] * V2
-    return np.concatenate([tau, gamma], axis=1)

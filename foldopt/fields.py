@@ -117,22 +117,27 @@ def side_fields(crease: CreaseFields, sigma: int | np.ndarray) -> SideFields:
     ts_prime = crease.tau_prime + 0.5 * sigma * crease.gamma_second
     r2 = kn * kn + ts * ts
     degenerate = r2 < 1e-300  # flat and untwisted: take the ruling normal to T
+    flat = bool(degenerate.any())
+    r2_safe = np.where(degenerate, 1.0, r2) if flat else r2
     sign = np.where(kn >= 0.0, 1.0, -1.0)
     abs_kn = np.abs(kn)
-    r = np.sqrt(np.where(degenerate, 1.0, r2))
-    sin_beta = np.where(degenerate, 1.0, abs_kn / r)
-    cos_beta = np.where(degenerate, 0.0, sign * ts / r)
-    beta = np.arctan2(sin_beta, cos_beta)
+    r = np.sqrt(r2_safe)
+    sin_beta = abs_kn / r
+    cos_beta = sign * ts / r
     # d/ds arccot(ts / kn) = (ts kn' - ts' kn) / (kn^2 + ts^2)
-    beta_prime = np.where(
-        degenerate, 0.0, (ts * crease.kappa_n_prime - ts_prime * kn) / np.where(degenerate, 1.0, r2)
-    )
-    sin_safe = np.maximum(sin_beta, KAPPA_N_FLOOR)
-    inv_v0 = (sigma * crease.kappa_g + beta_prime) / sin_safe
-    kn_safe = sign * np.maximum(abs_kn, KAPPA_N_FLOOR)
-    kappa_p = np.where(degenerate, 0.0, r2 / kn_safe)
+    beta_prime = (ts * crease.kappa_n_prime - ts_prime * kn) / r2_safe
+    kn_floor = np.maximum(abs_kn, KAPPA_N_FLOOR)
+    kappa_p = r2 / (sign * kn_floor)
     # kappa_p^2 sin(beta) = (kn^2 + ts^2)^(3/2) / |kn|, finite wherever ts -> 0 with kn
-    kp2_sin = np.where(degenerate, 0.0, r2 * r / np.maximum(abs_kn, KAPPA_N_FLOOR))
+    kp2_sin = r2 * r / kn_floor
+    if flat:
+        sin_beta = np.where(degenerate, 1.0, sin_beta)
+        cos_beta = np.where(degenerate, 0.0, cos_beta)
+        beta_prime = np.where(degenerate, 0.0, beta_prime)
+        kappa_p = np.where(degenerate, 0.0, kappa_p)
+        kp2_sin = np.where(degenerate, 0.0, kp2_sin)
+    beta = np.arctan2(sin_beta, cos_beta)
+    inv_v0 = (sigma * crease.kappa_g + beta_prime) / np.maximum(sin_beta, KAPPA_N_FLOOR)
     return SideFields(sigma, ts, beta, sin_beta, cos_beta, beta_prime, inv_v0, kappa_p, kp2_sin)
 
 
@@ -175,8 +180,13 @@ def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldD
     tsp = crease.tau_prime + 0.5 * sigma * crease.gamma_second
     r2 = kn * kn + ts * ts
     degenerate = r2 < 1e-300
-    inv_r2 = np.where(degenerate, 0.0, 1.0 / np.where(degenerate, 1.0, r2))
-    r = np.sqrt(np.where(degenerate, 1.0, r2))
+    flat = bool(degenerate.any())
+    if flat:
+        inv_r2 = np.where(degenerate, 0.0, 1.0 / np.where(degenerate, 1.0, r2))
+        r = np.sqrt(np.where(degenerate, 1.0, r2))
+    else:
+        inv_r2 = 1.0 / r2
+        r = np.sqrt(r2)
     zero = np.zeros_like(kn)
     numer = ts * knp - tsp * kn
     b_kn, b_ts = ts * inv_r2, -kn * inv_r2
@@ -191,14 +201,16 @@ def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldD
     held = np.where(side.sin_beta < KAPPA_N_FLOOR, 0.0, side.inv_v0 / sin_safe)
     kn_safe = np.maximum(abs_kn, KAPPA_N_FLOOR)
     p_held = np.where(abs_kn < KAPPA_N_FLOOR, 0.0, side.kappa_p_sq_sin_beta / kn_safe)
-    live = np.where(degenerate, 0.0, 1.0)
-    three_r = 3.0 * r * live / kn_safe
+    three_r = 3.0 * r / kn_safe
+    if flat:
+        live = np.where(degenerate, 0.0, 1.0)
+        three_r = three_r * live
+        p_held = p_held * live
     return SideFieldDerivatives(
         beta=np.stack([b_kn, zero, b_ts, zero]),
         inv_v0=np.stack([bp_kn / sin_safe - held * sin_kn, ts * inv_r2 / sin_safe,
                          bp_ts / sin_safe - held * sin_ts, -kn * inv_r2 / sin_safe]),
-        kappa_p_sq_sin_beta=np.stack([three_r * kn - p_held * sign * live, zero,
-                                      three_r * ts, zero]),
+        kappa_p_sq_sin_beta=np.stack([three_r * kn - p_held * sign, zero, three_r * ts, zero]),
     )
 
 
