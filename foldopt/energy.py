@@ -22,10 +22,12 @@ from foldopt.crease import SIGMA, Sheet
 from foldopt.domain import EXIT_END, EXIT_START, Exits, FlatExits, edge_points, exits_flat
 from foldopt.fields import (
     CreaseFields,
+    RulingAngle,
     SideFields,
     crease_fields,
     crease_fields_from_values,
     local_input_derivatives,
+    ruling_angle,
     side_field_derivatives,
     side_fields,
 )
@@ -318,13 +320,17 @@ class EnergyModel:
         base = self._base
         local = self.basis.local_coefficients(tau_coeffs, gamma_coeffs)
         with np.errstate(all="ignore"):
-            cf_b, sf_b = self._fields(base, local)
-            breaks, bracketed = self._corner_roots(sf_b, local)
+            cf_b = self._crease_fields(base, local)
+            angle_b = ruling_angle(cf_b, base.sigma)
+            breaks, bracketed = self._corner_roots(angle_b, local)
             points = self._with_panels(breaks)
-            cf, sf = (cf_b, sf_b) if points is base else self._fields(points, local)
+            if points is base:
+                cf, sf = cf_b, side_fields(cf_b, base.sigma, angle=angle_b)
+            else:
+                cf, sf = self._fields(points, local)
             cf, sf, points = _without_ends(cf), _without_ends(sf), points.rulings
             ex = self._exits(points, sf)
-            cos_e = sf_b.cos_beta[:_ENDS].reshape(2, 2)
+            cos_e = angle_b.cos_beta[:_ENDS].reshape(2, 2)
             grazing = self._grazing(ex.through[:n2], cos_e, bracketed, tau_coeffs, gamma_coeffs)
             if grazing is not None:
                 breaks = [np.union1d(b, g) for b, g in zip(breaks, grazing, strict=True)]
@@ -383,12 +389,16 @@ class EnergyModel:
     # The points of one evaluation
     # ----------------------------------------------------------------------------------
 
+    def _crease_fields(self, points: QuadraturePoints, local: np.ndarray) -> CreaseFields:
+        """Crease fields at ``points``; ``local`` from
+        :meth:`foldopt.basis.LegendreBasis.local_coefficients`."""
+        return crease_fields_from_values(points.kappa_g, points.kappa_g_prime,
+                                         *(points.vander @ local).T)
+
     def _fields(self, points: QuadraturePoints,
                 local: np.ndarray) -> tuple[CreaseFields, SideFields]:
-        """Crease and side fields at ``points``; ``local`` from
-        :meth:`foldopt.basis.LegendreBasis.local_coefficients`."""
-        cf = crease_fields_from_values(points.kappa_g, points.kappa_g_prime,
-                                       *(points.vander @ local).T)
+        """Crease and side fields at ``points``."""
+        cf = self._crease_fields(points, local)
         return cf, side_fields(cf, points.sigma)
 
     def _gradient(self, d_local: np.ndarray, vander: np.ndarray) -> np.ndarray:
@@ -423,17 +433,17 @@ class EnergyModel:
         panel = np.empty((len(QuadraturePoints.ROWS), s.size))
         table = self.sheet.sheet_table
         if table is not None:  # the crease and the edge beside it in one evaluation
-            r = table(s, rows)
-            panel[5], panel[7], panel[8] = r[:, 0], r[:, 1], r[:, 2]
-            panel[9:15] = r[:, [3, 4, 8, 9, 13, 14]].T
+            r = table(s, rows).T
+            panel[[5, 7, 8, 3, 4]] = r[[0, 1, 2, 5, 6]]  # theta, f, kappa_g, kappa_g'
+            panel[9:15] = r[[3, 4, 10, 11, 17, 18]]  # chi, chi', chi''
         else:
             panel[5], panel[7], panel[8], _, _ = self._crease_at(s)
             panel[9:15] = _edge_rows(self.sheet, rows, s)
+            panel[3] = crease.kappa_g(s)
+            panel[4] = crease.kappa_g_prime(s)
         panel[0] = s
         panel[1] = 1.0 - 2.0 * rows
         panel[2] = w
-        panel[3] = crease.kappa_g(s)
-        panel[4] = crease.kappa_g_prime(s)
         panel[6] = panel[5]
         return QuadraturePoints(
             rows=np.concatenate([base.rows, rows]),
@@ -467,7 +477,7 @@ class EnergyModel:
         cf = crease_fields(k, kp, self.basis.matrices(x), tau_coeffs, gamma_coeffs)
         return theta, fx, fy, k, side_fields(cf, sigma)
 
-    def _corner_roots(self, sf_b: SideFields,
+    def _corner_roots(self, angle_b: RulingAngle,
                       local: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """Per side, the crease points whose ruling runs exactly through a corner.
 
@@ -487,7 +497,7 @@ class EnergyModel:
         Also returns which brackets ``(side, end, j)`` hold a root.
         """
         idx = self._ext_index
-        cb, sb = sf_b.cos_beta[idx], sf_b.sin_beta[idx]  # (side, n + 2)
+        cb, sb = angle_b.cos_beta[idx], angle_b.sin_beta[idx]  # (side, n + 2)
         sig = self._side_sigma
         ct, st = self._ext_cos_theta, self._ext_sin_theta
         ex = ct * cb - sig * st * sb
@@ -506,7 +516,7 @@ class EnergyModel:
         side, code, j = np.nonzero(bracketed & self._smooth_brackets)
         if side.size == 0:
             return [np.empty(0), np.empty(0)], bracketed
-        turn = self._ext_kappa_g + sig * sf_b.beta_prime[idx]
+        turn = self._ext_kappa_g + sig * angle_b.beta_prime[idx]
         dh = turn[:, None] * along - (ct * ey - st * ex)[:, None]
         at_a, at_b = (side, code, j), (side, code, j + 1)
         brackets = zip(h[at_a].tolist(), h[at_b].tolist(), dh[at_a].tolist(),
@@ -537,7 +547,7 @@ class EnergyModel:
         theta, fx, fy, k, kp = self._crease_at(x)  # from the table: kappa_g to ~1e-12
         sigma = 1.0 - 2.0 * side
         values = (self.basis.vander(x) @ local).T
-        sf = side_fields(crease_fields_from_values(k, kp, *values), sigma)
+        sf = ruling_angle(crease_fields_from_values(k, kp, *values), sigma)
         ct, st = np.cos(theta), np.sin(theta)
         ex = ct * sf.cos_beta - sigma * st * sf.sin_beta
         ey = st * sf.cos_beta + sigma * ct * sf.sin_beta

@@ -107,38 +107,70 @@ def crease_fields_from_values(
     )
 
 
-def side_fields(crease: CreaseFields, sigma: int | np.ndarray) -> SideFields:
-    """Ruling angle, ``1 / v0`` and ``kappa_p`` on one side [eqs. 3, 7, 13].
+@dataclass(frozen=True)
+class RulingAngle:
+    """The ruling angle of one side with the intermediates :func:`side_fields` reuses.
 
-    ``sigma`` may also be an array (one side per point).
+    ``degenerate`` is None when no point is flat and untwisted (the common case).
+    """
+
+    tau_side: np.ndarray
+    r2: np.ndarray
+    r: np.ndarray
+    sign: np.ndarray
+    degenerate: np.ndarray | None
+    sin_beta: np.ndarray
+    cos_beta: np.ndarray
+    beta_prime: np.ndarray
+
+
+def ruling_angle(crease: CreaseFields, sigma: int | np.ndarray) -> RulingAngle:
+    """``sin beta``, ``cos beta`` and ``beta'`` on one side [eqs. 3, 13]: all the corner
+    search needs; :func:`side_fields` goes on from here.
+
+    ``cot beta = tau_side / kappa_n`` with ``beta`` in ``(0, pi)``; where
+    ``kappa_n = tau_side = 0`` (flat and untwisted) the ruling is normal to ``T``.
     """
     kn = crease.kappa_n
     ts = crease.tau + 0.5 * sigma * crease.gamma_prime
     ts_prime = crease.tau_prime + 0.5 * sigma * crease.gamma_second
     r2 = kn * kn + ts * ts
-    degenerate = r2 < 1e-300  # flat and untwisted: take the ruling normal to T
+    degenerate = r2 < 1e-300
     flat = bool(degenerate.any())
     r2_safe = np.where(degenerate, 1.0, r2) if flat else r2
     sign = np.where(kn >= 0.0, 1.0, -1.0)
-    abs_kn = np.abs(kn)
     r = np.sqrt(r2_safe)
-    sin_beta = abs_kn / r
+    sin_beta = np.abs(kn) / r
     cos_beta = sign * ts / r
     # d/ds arccot(ts / kn) = (ts kn' - ts' kn) / (kn^2 + ts^2)
     beta_prime = (ts * crease.kappa_n_prime - ts_prime * kn) / r2_safe
-    kn_floor = np.maximum(abs_kn, KAPPA_N_FLOOR)
-    kappa_p = r2 / (sign * kn_floor)
-    # kappa_p^2 sin(beta) = (kn^2 + ts^2)^(3/2) / |kn|, finite wherever ts -> 0 with kn
-    kp2_sin = r2 * r / kn_floor
     if flat:
         sin_beta = np.where(degenerate, 1.0, sin_beta)
         cos_beta = np.where(degenerate, 0.0, cos_beta)
         beta_prime = np.where(degenerate, 0.0, beta_prime)
-        kappa_p = np.where(degenerate, 0.0, kappa_p)
-        kp2_sin = np.where(degenerate, 0.0, kp2_sin)
-    beta = np.arctan2(sin_beta, cos_beta)
-    inv_v0 = (sigma * crease.kappa_g + beta_prime) / np.maximum(sin_beta, KAPPA_N_FLOOR)
-    return SideFields(sigma, ts, beta, sin_beta, cos_beta, beta_prime, inv_v0, kappa_p, kp2_sin)
+    return RulingAngle(ts, r2, r, sign, degenerate if flat else None, sin_beta, cos_beta,
+                       beta_prime)
+
+
+def side_fields(crease: CreaseFields, sigma: int | np.ndarray, *,
+                angle: RulingAngle | None = None) -> SideFields:
+    """Ruling angle, ``1 / v0`` and ``kappa_p`` on one side [eqs. 3, 7, 13].
+
+    ``sigma`` may also be an array (one side per point); ``angle``, from
+    :func:`ruling_angle` on the same input, is reused when given.
+    """
+    a = ruling_angle(crease, sigma) if angle is None else angle
+    kn_floor = np.maximum(np.abs(crease.kappa_n), KAPPA_N_FLOOR)
+    kappa_p = a.r2 / (a.sign * kn_floor)
+    # kappa_p^2 sin(beta) = (kn^2 + ts^2)^(3/2) / |kn|, finite wherever ts -> 0 with kn
+    kp2_sin = a.r2 * a.r / kn_floor
+    if a.degenerate is not None:
+        kappa_p = np.where(a.degenerate, 0.0, kappa_p)
+        kp2_sin = np.where(a.degenerate, 0.0, kp2_sin)
+    beta = np.arctan2(a.sin_beta, a.cos_beta)
+    inv_v0 = (sigma * crease.kappa_g + a.beta_prime) / np.maximum(a.sin_beta, KAPPA_N_FLOOR)
+    return SideFields(sigma, a.tau_side, beta, a.sin_beta, a.cos_beta, a.beta_prime, inv_v0,
+                      kappa_p, kp2_sin)
 
 
 #: Order of the local inputs that :func:`local_input_derivatives` maps to.
