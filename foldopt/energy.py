@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -101,15 +102,16 @@ def crease_energy_density(gamma: np.ndarray, *, K: float, gamma0: float) -> np.n
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Everything one point of coefficient space gives, at the nodes."""
+    """Everything one point of coefficient space gives, at the nodes.
+
+    ``crease``, ``sides``, ``exits`` and ``ruling_energy`` are cut from the
+    stacked arrays of both sides on first access (the optimizer needs none
+    of them).
+    """
 
     tau_coeffs: np.ndarray
     gamma_coeffs: np.ndarray
-    crease: CreaseFields
-    sides: dict[str, SideFields]
-    exits: dict[str, Exits]
     upsilon_exit: dict[str, np.ndarray]
-    ruling_energy: dict[str, np.ndarray]
     bending: dict[str, float]
     crease_energy: float
     gradient: np.ndarray | None = None
@@ -117,6 +119,8 @@ class Evaluation:
     #: per side, where the bending quadrature was split (rulings through a corner
     #: or grazing the edge; the inflections are split at always)
     breakpoints: dict[str, np.ndarray] = field(default_factory=dict)
+    #: (crease fields, side fields, exits, ruling energy) of both sides stacked, nodes first
+    stacked: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def total(self) -> float:
@@ -125,6 +129,38 @@ class Evaluation:
     @property
     def min_upsilon(self) -> float:
         return float(min(self.upsilon_exit["left"].min(), self.upsilon_exit["right"].min()))
+
+    @property
+    def _parts(self) -> tuple[slice, slice]:
+        n = self.upsilon_exit["left"].size
+        return slice(0, n), slice(n, 2 * n)
+
+    @cached_property
+    def crease(self) -> CreaseFields:
+        """Crease fields at the nodes."""
+        cf = self.stacked[0]
+        n = self._parts[0]
+        return CreaseFields(*(getattr(cf, name)[n] for name in _CREASE_FIELDS))
+
+    @cached_property
+    def sides(self) -> dict[str, SideFields]:
+        """Side fields at the nodes, per side."""
+        sf = self.stacked[1]
+        return {name: SideFields(sigma, *(getattr(sf, f)[part] for f in _SIDE_FIELDS))
+                for (name, sigma), part in zip(SIGMA.items(), self._parts, strict=True)}
+
+    @cached_property
+    def exits(self) -> dict[str, Exits]:
+        """Exits of the nodes' rulings, per side."""
+        ex = self.stacked[2]
+        return {name: ex.side(k, part) for k, (name, part)
+                in enumerate(zip(SIGMA, self._parts, strict=True))}
+
+    @cached_property
+    def ruling_energy(self) -> dict[str, np.ndarray]:
+        """Ruling energy [eq. 23] at the nodes, per side."""
+        dens = self.stacked[3]
+        return {name: dens[part] for name, part in zip(SIGMA, self._parts, strict=True)}
 
 
 _CREASE_FIELDS = tuple(f.name for f in fields(CreaseFields))
@@ -361,19 +397,9 @@ class EnergyModel:
                     d_gamma = -0.5 * self.K * (np.cos(half) - math.cos(0.5 * self.gamma0)) \
                         * np.sin(half)
                     grad[tau_coeffs.size:] += (self.weights * d_gamma) @ self.matrices[0]
-        parts = (slice(0, n), slice(n, n2))
-        crease = CreaseFields(*(getattr(cf, name)[:n] for name in _CREASE_FIELDS))
-        sides, exits, ups, dens_n, bend = {}, {}, {}, {}, {}
-        for k, (name, sigma) in enumerate(SIGMA.items()):
-            part = parts[k]
-            sides[name] = SideFields(sigma, *(getattr(sf, field)[part]
-                                              for field in _SIDE_FIELDS))
-            exits[name] = ex.side(k, part)
-            ups[name] = ups2[part]
-            dens_n[name] = dens[part]
-            bend[name] = float(bend_k[k])
-        return Evaluation(tau_coeffs, gamma_coeffs, crease, sides, exits, ups, dens_n, bend, ec,
-                          grad, ups_jac, dict(zip(SIGMA, breaks, strict=True)))
+        return Evaluation(tau_coeffs, gamma_coeffs, {"left": ups2[:n], "right": ups2[n:]},
+                          {"left": float(bend_k[0]), "right": float(bend_k[1])}, ec, grad,
+                          ups_jac, dict(zip(SIGMA, breaks, strict=True)), (cf, sf, ex, dens))
 
     def crease_fields_at(self, s: np.ndarray, tau_coeffs: np.ndarray,
                          gamma_coeffs: np.ndarray,
