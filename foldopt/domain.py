@@ -303,7 +303,7 @@ def exits_flat(
     distances[:, 0] = v_edge
     distances[:, 1:] = _end_hits(start, ex, ey, ends, span, min_v)
     through = np.argmin(distances, axis=1)
-    v_exit = np.take_along_axis(distances, through[:, None], axis=1)[:, 0]
+    v_exit = distances.min(axis=1)
 
     # a ruling that starts on an end: pointing out of the sheet it has no
     # length; running along the end segment it is that segment

@@ -607,43 +607,40 @@ class EnergyModel:
         crease = self.sheet.crease
         tol = 1e-13 * max(1.0, crease.length)
         side, code, j = np.nonzero(missing)
-        out = []
-        for k in range(2):
-            found = [np.empty(0)]
-            for c in range(2):
-                sel = (side == k) & (code == c)
-                if sel.any():
-                    found.append(self._section_class(k, int(self._end_codes[0, c, 0]),
-                                                     self._ext_s[j[sel]],
-                                                     self._ext_s[j[sel] + 1],
-                                                     tau_coeffs, gamma_coeffs, tol))
-            x = np.concatenate(found)
-            out.append(x[(x > crease.s0) & (x < crease.s1)])
-        return out
+        x = self._section_class(side, self._end_codes[0, code, 0], self._ext_s[j],
+                                self._ext_s[j + 1], tau_coeffs, gamma_coeffs, tol)
+        inside_crease = (x > crease.s0) & (x < crease.s1)
+        return [x[inside_crease & (side == k)] for k in range(2)]
 
-    def _section_class(self, k: int, code: int, a: np.ndarray, b: np.ndarray,
-                       tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, tol: float,
-                       parts: int = 16) -> np.ndarray:
-        """Where the exit class (``== code`` or not) flips in each bracket ``[a, b]``."""
-        sigma = 1.0 - 2.0 * k
+    def _section_class(self, rows: np.ndarray, codes: np.ndarray, a: np.ndarray,
+                       b: np.ndarray, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray,
+                       tol: float, parts: int = 64) -> np.ndarray:
+        """Where the exit class (``== codes[i]`` or not) flips in each bracket ``[a, b]``.
+
+        All brackets (of either side, ``rows``) at once, each cut into ``parts``
+        per round: about 7 rounds from a node spacing down to ``tol``.
+        """
         frac = np.arange(1, parts) / parts
+        sigma = 1.0 - 2.0 * rows
 
-        def is_code(x: np.ndarray) -> np.ndarray:
-            theta, fx, fy, _, sf = self._side_at(x, np.full(x.shape, sigma), tau_coeffs,
+        def is_code(x: np.ndarray, repeat: int) -> np.ndarray:
+            rows_x = np.repeat(rows, repeat)
+            theta, fx, fy, _, sf = self._side_at(x, np.repeat(sigma, repeat), tau_coeffs,
                                                  gamma_coeffs)
             start = np.stack([fx, fy], axis=-1)
-            ex = exits_flat(self.sheet, np.full(x.shape, k), x, sf.beta, theta, theta, start)
-            return ex.through == code
+            ex = exits_flat(self.sheet, rows_x, x, sf.beta, theta, theta, start)
+            return ex.through == np.repeat(codes, repeat)
 
-        ca = is_code(a)
+        ca = is_code(a, 1)
+        index = np.arange(a.size)
         while np.any(b - a > tol):
             m = a[:, None] + (b - a)[:, None] * frac  # (brackets, parts - 1)
-            flips = is_code(m.ravel()).reshape(m.shape) != ca[:, None]
-            j = np.where(flips.any(axis=1), np.argmax(flips, axis=1), parts - 1)
+            flips = is_code(m.ravel(), parts - 1).reshape(m.shape) != ca[:, None]
+            k = np.where(flips.any(axis=1), np.argmax(flips, axis=1), parts - 1)
             grid = np.concatenate([a[:, None], m, b[:, None]], axis=1)
-            rows = np.arange(a.size)
-            a, b = grid[rows, j], grid[rows, j + 1]
+            a, b = grid[index, k], grid[index, k + 1]
         return 0.5 * (a + b)
+
 
 def _hermite_root(ha: float, hb: float, da: float, db: float, a: float,
                   b: float) -> tuple[float, float]:
