@@ -162,8 +162,9 @@ def _first_guess(c: np.ndarray, s: np.ndarray, fx: np.ndarray, fy: np.ndarray,
     back to ``u`` by the arc length, is exact for a circular edge (a circular
     crease of constant width) and second-order accurate otherwise. Where
     there is no ``chi''``, the circle is nearly straight, the ray misses it,
-    or the crossing lies more than a quarter turn away: the tangent line
-    (Newton's first step, ``s - g / g'``).
+    or the crossing lies more than a quarter turn away or beyond an end of
+    the crease (Newton from there can bounce between the ends): the tangent
+    line (Newton's first step, ``s - g / g'``).
     """
     g = c[:, 0] * ey - c[:, 1] * ex - offset
     dg = c[:, 2] * ey - c[:, 3] * ex
@@ -185,8 +186,10 @@ def _first_guess(c: np.ndarray, s: np.ndarray, fx: np.ndarray, fy: np.ndarray,
         turn = np.arctan2(rx * hy - ry * hx, rx * hx + ry * hy)  # from chi(s), about C
         # the curvature radius against the crease's length: nearly straight is linear
         curved = np.abs(bend) * (s1 - s0) > 1e-6 * speed2 * np.sqrt(speed2)
-        use = curved & (b * b >= gap) & (v > 0.0) & (np.abs(turn) <= 0.5 * np.pi)
-        u = np.where(use, s + turn * fac, u)
+        u_circle = s + turn * fac
+        use = (curved & (b * b >= gap) & (v > 0.0) & (np.abs(turn) <= 0.5 * np.pi)
+               & (u_circle > s0) & (u_circle < s1))
+        u = np.where(use, u_circle, u)
     return np.minimum(np.maximum(u, s0), s1)
 
 

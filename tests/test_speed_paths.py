@@ -70,6 +70,116 @@ def test_tables_match_the_exact_crease_and_edges(name):
         np.testing.assert_allclose(e[inner, 4:6], fd, rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("name", list(SHEETS))
+def test_sheet_table_matches_the_crease_the_edges_and_kappa(name):
+    """The sheet table (crease, edge and kappa_g per side, one evaluation) against
+    the exact functions, and the edge table is its edge columns."""
+    sheet = SHEETS[name]
+    crease = sheet.crease
+    u = np.random.default_rng(5).uniform(crease.s0, crease.s1, 3000)
+    theta, f = crease.evaluate(u)
+    scale = max(1.0, crease.length)
+    for k, side in enumerate(SIGMA):
+        rows = np.full(u.shape, k)
+        r = sheet.sheet_table(u, rows)
+        assert r.shape == (u.size, 21)
+        chi, dchi = sheet.edge_and_derivative(side, u)
+        np.testing.assert_allclose(r[:, 0], theta, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(r[:, 1:3], f, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(r[:, 3:5], chi, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(r[:, 5], crease.kappa_g(u), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(r[:, 6], crease.kappa_g_prime(u), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r[:, 10:12], dchi, rtol=0, atol=1e-11)
+        edge = sheet.edge_table(u, rows)
+        np.testing.assert_allclose(edge, r[:, [3, 4, 10, 11, 17, 18]], rtol=1e-14, atol=1e-14)
+
+
+def test_first_guess_is_exact_for_a_circular_edge(monkeypatch):
+    """A circular crease of constant width has circular edges: the exit search's
+    first guess (the edge's osculating circle) is the exit up to the table's
+    ``chi''`` (a guide, ~1e-10 here), so one Newton evaluation completes it
+    (checked on the outer side, where every ruling here reaches the edge)."""
+    import foldopt.domain as domain
+
+    sheet = SHEETS["circle"]
+    crease = sheet.crease
+    rng = np.random.default_rng(11)
+    s = rng.uniform(crease.s0, crease.s1, 400)
+    rows = np.repeat([0, 1], 200)
+    beta = np.pi / 2 + rng.uniform(-0.6, 0.6, size=s.size)
+    theta, f = crease.evaluate(s)
+    edge_at_s = domain.edge_points(sheet, rows, s)
+    with np.errstate(all="ignore"):
+        ex = exits_flat(sheet, rows, s, beta, theta, theta, f, edge_at_s=edge_at_s)
+    angle = theta + (1.0 - 2.0 * rows) * beta
+    e_x, e_y = np.cos(angle), np.sin(angle)
+    guess = domain._first_guess(edge_at_s, s, f[:, 0], f[:, 1], e_x, e_y,
+                                f[:, 0] * e_y - f[:, 1] * e_x, crease.s0, crease.s1)
+    edge = np.isfinite(ex.u_edge)  # rulings that reach the edge
+    assert edge[:200].sum() > 30 and edge[200:].sum() > 100
+    np.testing.assert_allclose(guess[edge], ex.u_edge[edge], rtol=0, atol=1e-9)
+    # the exits are those of the exact edge (no table)
+    for k, side in enumerate(SIGMA):
+        part = slice(200 * k, 200 * (k + 1))
+        exact = ruling_exits(sheet, side, s[part], beta[part])
+        np.testing.assert_allclose(ex.v_exit[part], exact.v_exit, rtol=1e-13, atol=1e-14)
+    # one evaluation of the edge where every ruling reaches it
+    outer = edge & (rows == 1)
+    calls = []
+    real = domain.edge_points
+    monkeypatch.setattr(domain, "edge_points", lambda *a: calls.append(1) or real(*a))
+    with np.errstate(all="ignore"):
+        exits_flat(sheet, rows[outer], s[outer], beta[outer], theta[outer], theta[outer],
+                   f[outer], edge_at_s=edge_at_s[outer])
+    assert len(calls) == 1
+
+
+def test_hermite_root_of_a_known_cubic():
+    """The bracketed root of the cubic Hermite interpolant, and Newton's constant."""
+    from foldopt.energy import _hermite_root
+
+    def p(x):  # (x - 0.3)(x + 2)(x - 5): one root in [0, 1]
+        return (x - 0.3) * (x + 2.0) * (x - 5.0)
+
+    def dp(x):
+        return (x + 2.0) * (x - 5.0) + (x - 0.3) * (x - 5.0) + (x - 0.3) * (x + 2.0)
+
+    root, ratio = _hermite_root(p(0.0), p(1.0), dp(0.0), dp(1.0), 0.0, 1.0)
+    assert root == pytest.approx(0.3, abs=1e-14)
+    d2 = 6.0 * 0.3 - 2.0 * 3.3  # p'' = 6x - 2 (0.3 - 2 + 5)
+    assert ratio == pytest.approx(abs(d2) / (2.0 * abs(dp(0.3))), rel=1e-12)
+
+
+def test_flat_untwisted_points_take_the_ruling_normal_to_the_crease():
+    """Where kappa_n = tau_side = 0 the documented limits hold, with and without
+    such points in the same call (the fast path skips the guards)."""
+    from foldopt.fields import crease_fields_from_values, side_field_derivatives
+
+    n = 5
+    k = np.full(n, 0.8)
+    zero = np.zeros(n)
+    gamma = np.array([0.0, 0.4, 0.0, 1.0, 0.2])
+    tau = np.array([0.0, 0.1, 0.0, -0.2, 0.3])
+    cf = crease_fields_from_values(k, zero, tau, zero, gamma, zero, zero)
+    sf = side_fields(cf, 1.0)
+    flat = (gamma == 0) & (tau == 0)
+    np.testing.assert_array_equal(sf.sin_beta[flat], 1.0)
+    np.testing.assert_array_equal(sf.cos_beta[flat], 0.0)
+    np.testing.assert_array_equal(sf.kappa_p[flat], 0.0)
+    np.testing.assert_array_equal(sf.kappa_p_sq_sin_beta[flat], 0.0)
+    np.testing.assert_allclose(sf.beta[flat], np.pi / 2)
+    d = side_field_derivatives(cf, sf)
+    for rows in (d.beta, d.inv_v0, d.kappa_p_sq_sin_beta):
+        np.testing.assert_array_equal(rows[:, flat], 0.0)
+    # the other points are what they are without the flat ones
+    cf2 = crease_fields_from_values(k[~flat], zero[~flat], tau[~flat], zero[~flat],
+                                    gamma[~flat], zero[~flat], zero[~flat])
+    sf2 = side_fields(cf2, 1.0)
+    np.testing.assert_array_equal(sf.beta[~flat], sf2.beta)
+    np.testing.assert_array_equal(sf.inv_v0[~flat], sf2.inv_v0)
+    np.testing.assert_array_equal(sf.kappa_p[~flat], sf2.kappa_p)
+
+
 def test_rough_width_falls_back_to_exact_evaluation():
     """A kinked width cannot be tabulated to 1e-14: the edge is then evaluated exactly."""
     zero = _constant(0.0)
@@ -158,6 +268,7 @@ def test_energy_without_tables_is_the_same(name, seed, tilt, monkeypatch):
                         sheet.width_right_prime)
     exact_sheet.crease.__dict__["table"] = None
     exact_sheet.__dict__["edge_table"] = None
+    exact_sheet.__dict__["sheet_table"] = None
     exact = EnergyModel(exact_sheet, degree=6, nodes=48, K=30.0, gamma0=np.pi / 2)
     assert not exact.fast_crease and not exact.fast_edges
     ev = exact.evaluate(tau, gamma, gradient=True)
