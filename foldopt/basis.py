@@ -59,8 +59,8 @@ class LegendreBasis:
     def local_coefficients(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> np.ndarray:
         """``(size, 5)``: ``V @`` it gives ``tau, tau', gamma, gamma', gamma''`` at once."""
         D1, D2 = self._scaled_derivatives(2)
-        return np.stack([tau_coeffs, D1 @ tau_coeffs, gamma_coeffs, D1 @ gamma_coeffs,
-                         D2 @ gamma_coeffs], axis=1)
+        return np.array([tau_coeffs, D1 @ tau_coeffs, gamma_coeffs, D1 @ gamma_coeffs,
+                         D2 @ gamma_coeffs]).T
 
     @functools.cache  # noqa: B019 - a handful of (basis, order) pairs per process
     def _scaled_derivatives(self, derivatives: int) -> tuple[np.ndarray, ...]:

@@ -123,7 +123,7 @@ class HermiteTable:
         np.multiply(powers[4], t, out=powers[5])
         if rows is not None:  # one flat gather (faster than indexing two axes)
             i = i + rows * self.cells
-        coef = np.take(self._flat, i, axis=0)  # (n, 6, ncomp)
+        coef = self._flat.take(i, axis=0)  # (n, 6, ncomp)
         return np.matmul(powers.T[:, None, :], coef)[:, 0]
 
     def select(self, components: list[int]) -> HermiteTable:

@@ -168,13 +168,13 @@ def _first_guess(c: np.ndarray, s: np.ndarray, fx: np.ndarray, fy: np.ndarray,
     """
     g = c[:, 0] * ey - c[:, 1] * ex - offset
     dg = c[:, 2] * ey - c[:, 3] * ex
-    u = s - np.divide(g, dg, out=np.zeros_like(g), where=dg != 0.0)
+    u = s - np.divide(g, dg, out=np.zeros(g.shape), where=dg != 0.0)
     if c.shape[1] >= 6:
         px, py, dx, dy = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
         bend = dx * c[:, 5] - dy * c[:, 4]  # cross(chi', chi'')
         speed2 = dx * dx + dy * dy
         # centre C = chi + N_e / kappa_e = chi + (-chi'_y, chi'_x) speed^2 / bend
-        fac = np.divide(speed2, bend, out=np.zeros_like(bend), where=bend != 0.0)
+        fac = np.divide(speed2, bend, out=np.zeros(bend.shape), where=bend != 0.0)
         cx, cy = px - dy * fac, py + dx * fac
         qx, qy = fx - cx, fy - cy
         b = qx * ex + qy * ey
@@ -256,11 +256,11 @@ def exits_flat(
         c = edge_points(sheet, rows, u)
         g = c[:, 0] * ey - c[:, 1] * ex - offset
         dg = c[:, 2] * ey - c[:, 3] * ex
-        step = np.divide(g, dg, out=np.zeros_like(g), where=dg != 0.0)
+        step = np.divide(g, dg, out=np.zeros(g.shape), where=dg != 0.0)
         u_new = np.minimum(np.maximum(u - step, s0), s1)
         du = u_new - u
         u = u_new
-        previous, largest = largest, float(np.max(np.abs(du)))
+        previous, largest = largest, float(np.abs(du).max())
         if largest <= tol or (largest <= settle and largest <= 0.01 * previous):
             break
     converged = np.abs(du) <= (settle if largest <= settle else tol)
@@ -305,7 +305,7 @@ def exits_flat(
     distances = np.empty((s.size, 3))
     distances[:, 0] = v_edge
     distances[:, 1:] = _end_hits(start, ex, ey, ends, span, min_v)
-    through = np.argmin(distances, axis=1)
+    through = distances.argmin(axis=1)
     v_exit = distances.min(axis=1)
 
     # a ruling that starts on an end: pointing out of the sheet it has no

@@ -53,13 +53,16 @@ def ruling_length_weight(v_exit: np.ndarray, inv_v0: np.ndarray) -> np.ndarray:
     x = v_exit * inv_v0
     xc = 1.0 - UPSILON_FLOOR
     small = np.abs(x) < 1e-6
-    xs = np.where(small | (x >= xc), 0.5, x)
+    beyond = x >= xc
+    if not (small.any() or beyond.any()):  # the common case: l = -v0 log(1 - x)
+        return -np.log1p(-x) / inv_v0
+    xs = np.where(small | beyond, 0.5, x)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         g = np.where(small, 1.0 + x / 2.0 + x * x / 3.0, -np.log1p(-xs) / xs)
         # h(x) = -log(1 - x) continued past xc by its Taylor polynomial
         dx = x - xc
         h = -np.log1p(-xc) + dx / UPSILON_FLOOR + 0.5 * dx * dx / UPSILON_FLOOR**2
-        g = np.where(x >= xc, h / np.where(x == 0, 1.0, x), g)
+        g = np.where(beyond, h / np.where(x == 0, 1.0, x), g)
     return v_exit * g
 
 
@@ -78,9 +81,12 @@ def ruling_length_weight_derivatives(
     if length is None:
         length = ruling_length_weight(v_exit, inv_v0)
     beyond = x >= xc
+    small = np.abs(x) < 1e-6
+    if not (small.any() or beyond.any()):  # the common case
+        h_prime = 1.0 / (1.0 - x)
+        return length, h_prime, v_exit * v_exit * ((h_prime - length / v_exit) / x)
     h_prime = np.where(beyond, 1.0 / UPSILON_FLOOR + (x - xc) / UPSILON_FLOOR**2,
                        1.0 / (1.0 - np.where(beyond, 0.0, x)))
-    small = np.abs(x) < 1e-6
     g = length / np.where(v_exit == 0, 1.0, v_exit)
     g_prime = np.where(small, 0.5 + 2.0 * x / 3.0, (h_prime - g) / np.where(small, 1.0, x))
     return length, h_prime, v_exit * v_exit * g_prime
@@ -455,7 +461,7 @@ class EnergyModel:
             upper += edges[1:]
             sides += [k] * (len(edges) - 1)
         s, w = panel_gauss(np.array(lower), np.array(upper), self._panel_rule)
-        rows = np.repeat(sides, self.panel_size)
+        rows = np.array(sides).repeat(self.panel_size)
         panel = np.empty((len(QuadraturePoints.ROWS), s.size))
         table = self.sheet.sheet_table
         if table is not None:  # the crease and the edge beside it in one evaluation
@@ -539,7 +545,7 @@ class EnergyModel:
         bracketed = (ha * hb < 0) & (ahead[..., :-1] | ahead[..., 1:])
         # across an inflection the ruling may flip and h jump: that sign change is
         # the inflection itself, where the quadrature is split already
-        side, code, j = np.nonzero(bracketed & self._smooth_brackets)
+        side, code, j = (bracketed & self._smooth_brackets).nonzero()
         if side.size == 0:
             return [np.empty(0), np.empty(0)], bracketed
         turn = self._ext_kappa_g + sig * angle_b.beta_prime[idx]
@@ -692,5 +698,5 @@ def _local_derivatives(cf: CreaseFields, sf: SideFields, ex: Exits | FlatExits,
     d_rho = (d.kappa_p_sq_sin_beta * length
              + sf.kappa_p_sq_sin_beta * (dl_dv * dv * d.beta + dl_dq * d.inv_v0))
     d_ups = -(dv * sf.inv_v0 * d.beta + ex.v_exit * d.inv_v0)
-    both = local_input_derivatives(cf, sf.sigma, np.stack([d_rho, d_ups], axis=1))
+    both = local_input_derivatives(cf, sf.sigma, np.array([d_rho, d_ups]).swapaxes(0, 1))
     return both[:, 0], both[:, 1]

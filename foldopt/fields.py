@@ -219,7 +219,7 @@ def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldD
     else:
         inv_r2 = 1.0 / r2
         r = np.sqrt(r2)
-    zero = np.zeros_like(kn)
+    zero = np.zeros(kn.shape)
     numer = ts * knp - tsp * kn
     b_kn, b_ts = ts * inv_r2, -kn * inv_r2
     bp_kn = -(tsp + 2.0 * kn * numer * inv_r2) * inv_r2
@@ -239,10 +239,10 @@ def side_field_derivatives(crease: CreaseFields, side: SideFields) -> SideFieldD
         three_r = three_r * live
         p_held = p_held * live
     return SideFieldDerivatives(
-        beta=np.stack([b_kn, zero, b_ts, zero]),
-        inv_v0=np.stack([bp_kn / sin_safe - held * sin_kn, ts * inv_r2 / sin_safe,
+        beta=np.array([b_kn, zero, b_ts, zero]),
+        inv_v0=np.array([bp_kn / sin_safe - held * sin_kn, ts * inv_r2 / sin_safe,
                          bp_ts / sin_safe - held * sin_ts, -kn * inv_r2 / sin_safe]),
-        kappa_p_sq_sin_beta=np.stack([three_r * kn - p_held * sign, zero, three_r * ts, zero]),
+        kappa_p_sq_sin_beta=np.array([three_r * kn - p_held * sign, zero, three_r * ts, zero]),
     )
 
 
@@ -258,5 +258,5 @@ def local_input_derivatives(crease: CreaseFields, sigma: int | np.ndarray,
     knp_gamma = 0.5 * sec2 * (crease.kappa_g_prime + crease.kappa_g * crease.gamma_prime
                               * np.tan(half))
     d_kn, d_knp, d_ts, d_tsp = d
-    return np.stack([d_ts, d_tsp, d_kn * kn_gamma + d_knp * knp_gamma,
+    return np.array([d_ts, d_tsp, d_kn * kn_gamma + d_knp * knp_gamma,
                      d_knp * kn_gamma + 0.5 * sigma * d_ts, 0.5 * sigma * d_tsp])
