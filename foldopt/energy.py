@@ -367,18 +367,18 @@ class EnergyModel:
             breaks, bracketed = self._corner_roots(angle_b, local)
             points = self._with_panels(breaks)
             if points is base:
-                cf, sf = cf_b, side_fields(cf_b, base.sigma, angle=angle_b)
+                sf = side_fields(cf_b, base.sigma, angle=angle_b)
+                cf, sf, points = _without_ends(cf_b), _without_ends(sf), points.rulings
             else:
+                points = points.rulings
                 cf, sf = self._fields(points, local)
-            cf, sf, points = _without_ends(cf), _without_ends(sf), points.rulings
             ex = self._exits(points, sf)
             cos_e = angle_b.cos_beta[:_ENDS].reshape(2, 2)
             grazing = self._grazing(ex.through[:n2], cos_e, bracketed, tau_coeffs, gamma_coeffs)
             if grazing is not None:
                 breaks = [np.union1d(b, g) for b, g in zip(breaks, grazing, strict=True)]
-                points = self._with_panels(breaks)
+                points = self._with_panels(breaks).rulings
                 cf, sf = self._fields(points, local)
-                cf, sf, points = _without_ends(cf), _without_ends(sf), points.rulings
                 ex = self._exits(points, sf)
             length = ruling_length_weight(ex.v_exit, sf.inv_v0)
             dens = ruling_energy(sf, ex.v_exit, length)
@@ -604,8 +604,8 @@ class EnergyModel:
         n = self._n
         inside = through.reshape(2, n)[:, None, :] == self._end_codes  # (side, end, n)
         # the ruling on an end itself: out of the sheet means its neighbours leave by that end
-        first = np.stack([cos_e[:, 0] < 0, inside[:, 1, 0]], axis=1)
-        last = np.stack([inside[:, 0, -1], cos_e[:, 1] > 0], axis=1)
+        first = np.array([cos_e[:, 0] < 0, inside[:, 1, 0]]).T
+        last = np.array([inside[:, 0, -1], cos_e[:, 1] > 0]).T
         cls = np.concatenate([first[..., None], inside, last[..., None]], axis=2)
         missing = (cls[..., :-1] != cls[..., 1:]) & ~bracketed
         if not missing.any():
