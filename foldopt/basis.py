@@ -52,9 +52,17 @@ class LegendreBasis:
         V[0] = 1.0
         if self.size > 1:
             V[1] = t
-        for j in range(2, self.size):
-            V[j] = ((2 * j - 1) * t * V[j - 1] - (j - 1) * V[j - 2]) / j
+        if self.size > 2:
+            at = np.multiply.outer(self._odd, t)  # (2j - 1) t, row j
+            for j in range(2, self.size):
+                np.multiply(at[j], V[j - 1], out=V[j])
+                V[j] -= (j - 1) * V[j - 2]
+                V[j] /= j
         return V.T
+
+    @cached_property
+    def _odd(self) -> np.ndarray:
+        return 2.0 * np.arange(self.size) - 1.0
 
     def local_coefficients(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> np.ndarray:
         """``(size, 5)``: ``V @`` it gives ``tau, tau', gamma, gamma', gamma''`` at once."""
