@@ -95,11 +95,16 @@ def main(argv: list[str] | None = None) -> int:
 
         # agreement of warm and cold, and the paper's ruling-angle claim
         cold, warm = rows[0]["report"].records, rows[1]["report"].records
+        pairs = list(zip(cold, warm, strict=True))
         diffs = [abs(a.energy["total"] - b.energy["total"]) / abs(a.energy["total"])
-                 for a, b in zip(cold, warm, strict=True) if a.finished and b.finished]
+                 for a, b in pairs if a.status == sw.DONE and b.status == sw.DONE]
         if diffs:
             print(f"warm vs cold: largest relative difference of the total energy "
-                  f"{max(diffs):.2e}")
+                  f"{max(diffs):.2e} over the {len(diffs)} points converged in both")
+        for a, b in pairs:
+            if a.status != sw.DONE or b.status != sw.DONE:
+                print(f"  {a.point.stem}: cold {a.status} ({a.energy.get('total', math.nan):.9g}), "
+                      f"warm {b.status} ({b.energy.get('total', math.nan):.9g})")
         betas = [np.concatenate([r.beta_left, r.beta_right]) for r in cold if r.finished]
         if betas:
             b = np.array(betas)

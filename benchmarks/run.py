@@ -70,19 +70,45 @@ def run_solve(model, spec, tau, gamma, **kw):
 
 
 def bench_evaluate(spec, repeats: int) -> dict:
+    """Energy + gradient at the start, at the solution and along the solve's path.
+
+    The points are timed in turn, one call each per round, so that all of
+    them see the same machine (this one is shared and its speed drifts).
+    """
     model = model_for(spec)
     tau, gamma = start_of(spec)
+    path = []
+    evaluate = model.evaluate
+
+    def recording(t, g, *, gradient=False):
+        path.append((np.array(t, dtype=float), np.array(g, dtype=float)))
+        return evaluate(t, g, gradient=gradient)
+
+    model.evaluate = recording
     sol = run_solve(model, spec, tau, gamma)
-    out = {}
-    for label, point in (("start", (tau, gamma)), ("solution", (sol.tau_coeffs, sol.gamma_coeffs))):
+    model.evaluate = evaluate
+    points = {"start": (tau, gamma), "solution": (sol.tau_coeffs, sol.gamma_coeffs)}
+    for point in points.values():
         for _ in range(20):
             model.evaluate(*point, gradient=True)
-        times = []
-        for _ in range(repeats):
+    times = {label: [] for label in points}
+    for _ in range(repeats):
+        for label, point in points.items():
             t0 = time.perf_counter()
             model.evaluate(*point, gradient=True)
-            times.append(time.perf_counter() - t0)
-        out[label] = stats(times)
+            times[label].append(time.perf_counter() - t0)
+    out = {label: stats(t) for label, t in times.items()}
+    # every evaluation of the solve, a few rounds each: the median point's time
+    rounds = max(3, repeats // (4 * len(path)))
+    along = np.zeros((rounds, len(path)))
+    for r in range(rounds):
+        for i, point in enumerate(path):
+            t0 = time.perf_counter()
+            model.evaluate(*point, gradient=True)
+            along[r, i] = time.perf_counter() - t0
+    per_point = np.median(along, axis=0)
+    out["path"] = stats(per_point)
+    out["path_points"] = len(path)
     return out
 
 
@@ -253,6 +279,8 @@ def main(argv=None) -> int:
          ev["solution"][0] <= 1e-3),
         ("energy + gradient, 64 nodes (at the start)", "<= 1 ms", ms(ev["start"]),
          ev["start"][0] <= 1e-3),
+        (f"  the same along the solve's {ev['path_points']} evaluations (per point)",
+         "(information)", ms(ev["path"]), True),
         ("natural quarter circle: optimizer wall time", "<= 0.3 s", sec(so["time"]),
          so["time"][0] <= 0.3),
         ("  energy vs tightly converged reference", "<= 1e-6 rel", f"{so['rel']:.1e}",

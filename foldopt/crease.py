@@ -403,19 +403,19 @@ class Sheet:
     def sheet_table(self) -> HermiteTable | None:
         """Fast table of the crease and a free edge, per side (rows 0 left, 1 right).
 
-        Components ``theta, x, y, chi_x, chi_y, kappa_g, kappa_g'`` (columns
-        0-6), their derivatives (7-13) and second derivatives (14-20; only a
-        guide, not checked), quintic Hermite on a uniform grid from the crease's
-        Chebyshev series, the exact ``chi``, ``chi'``, ``chi''`` (``w''`` from a
-        Chebyshev fit of ``w'``) and the exact ``kappa_g``, ``kappa_g'`` (``kappa_g''``
-        from a fit of ``kappa_g'``), checked against them to ~1e-14 (values) and
-        1e-12 (derivatives); ``None`` if an edge or ``kappa_g'`` is not smooth
+        Components ``theta, x, y, chi_x, chi_y, kappa_g`` (columns 0-5), their
+        derivatives (6-11; ``kappa_g'`` in 11) and second derivatives (12-17;
+        only a guide, not checked), quintic Hermite on a uniform grid from the
+        crease's Chebyshev series, the exact ``chi``, ``chi'``, ``chi''`` (``w''``
+        from a Chebyshev fit of ``w'``) and the exact ``kappa_g``, ``kappa_g'``
+        (``kappa_g''`` from a fit of ``kappa_g'``), checked against them to ~1e-14
+        (values) and 1e-12 (derivatives); ``None`` if an edge is not smooth
         enough. One evaluation gives a crease point and the edge point beside it.
         """
         crease = self.crease
         if len(crease.stacked) > _TABLE_MAX_SERIES:
             return None
-        try:  # the second and third derivatives of kappa_g from a Chebyshev fit of kappa_g'
+        try:  # kappa_g'' from a Chebyshev fit of kappa_g' (it only shapes the interpolant)
             curvature_fit = _chebyshev_fit(lambda s: np.broadcast_to(np.asarray(
                 crease.kappa_g_prime(s), dtype=float), np.shape(s)), crease.s0, crease.s1,
                 what="crease.kappa_g'", max_degree=_TABLE_MAX_SERIES)
@@ -423,7 +423,7 @@ class Sheet:
             return None
         if curvature_fit is None:
             return None
-        k2, k3 = curvature_fit.deriv(), curvature_fit.deriv(2)
+        k2 = curvature_fit.deriv()
         exact = {}
         for side, sigma in SIGMA.items():
             prime = self.width_left_prime if side == "left" else self.width_right_prime
@@ -448,10 +448,8 @@ class Sheet:
                 ddchi = ((-sigma * (2.0 * wp * k + w * kp))[:, None] * T
                          + ((1.0 - sigma * w * k) * k + sigma * second(s))[:, None] * N)
                 values, first, second_ = crease.series_derivatives(s)
-                kappa = np.stack([k, kp], axis=-1)
-                return (np.hstack([values, chi, kappa]),
-                        np.hstack([first, dchi, np.stack([kp, k2(s)], axis=-1)]),
-                        np.hstack([second_, ddchi, np.stack([k2(s), k3(s)], axis=-1)]))
+                return (np.hstack([values, chi, k[:, None]]), np.hstack([first, dchi, kp[:, None]]),
+                        np.hstack([second_, ddchi, k2(s)[:, None]]))
 
             exact[side] = chi_derivatives
         cells = crease.table_start_cells

@@ -466,8 +466,8 @@ class EnergyModel:
         table = self.sheet.sheet_table
         if table is not None:  # the crease and the edge beside it in one evaluation
             r = table(s, rows).T
-            panel[[5, 7, 8, 3, 4]] = r[[0, 1, 2, 5, 6]]  # theta, f, kappa_g, kappa_g'
-            panel[9:15] = r[[3, 4, 10, 11, 17, 18]]  # chi, chi', chi''
+            panel[[5, 7, 8, 3, 4]] = r[[0, 1, 2, 5, 11]]  # theta, f, kappa_g, kappa_g'
+            panel[9:15] = r[[3, 4, 9, 10, 15, 16]]  # chi, chi', chi''
         else:
             panel[5], panel[7], panel[8], _, _ = self._crease_at(s)
             panel[9:15] = _edge_rows(self.sheet, rows, s)

@@ -82,16 +82,16 @@ def test_sheet_table_matches_the_crease_the_edges_and_kappa(name):
     for k, side in enumerate(SIGMA):
         rows = np.full(u.shape, k)
         r = sheet.sheet_table(u, rows)
-        assert r.shape == (u.size, 21)
+        assert r.shape == (u.size, 18)
         chi, dchi = sheet.edge_and_derivative(side, u)
         np.testing.assert_allclose(r[:, 0], theta, rtol=0, atol=1e-13 * scale)
         np.testing.assert_allclose(r[:, 1:3], f, rtol=0, atol=1e-13 * scale)
         np.testing.assert_allclose(r[:, 3:5], chi, rtol=0, atol=1e-13 * scale)
         np.testing.assert_allclose(r[:, 5], crease.kappa_g(u), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(r[:, 6], crease.kappa_g_prime(u), rtol=0, atol=1e-12)
-        np.testing.assert_allclose(r[:, 10:12], dchi, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(r[:, 11], crease.kappa_g_prime(u), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(r[:, 9:11], dchi, rtol=0, atol=1e-11)
         edge = sheet.edge_table(u, rows)
-        np.testing.assert_allclose(edge, r[:, [3, 4, 10, 11, 17, 18]], rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(edge, r[:, [3, 4, 9, 10, 15, 16]], rtol=1e-14, atol=1e-14)
 
 
 def test_first_guess_is_exact_for_a_circular_edge(monkeypatch):
@@ -285,3 +285,22 @@ def test_single_threaded_blas_restores_the_thread_count():
     with single_threaded_blas():
         assert all(get() == 1 for get, _ in controls)
     assert [get() for get, _ in controls] == before
+
+
+def test_every_shipped_config_gets_the_fast_tables():
+    """Every spec in configs/ is smooth enough for the crease, edge and sheet
+    tables (a table that fails falls back to exact evaluation, ~4x slower)."""
+    from pathlib import Path
+
+    from foldopt.pipeline import build_sheet
+    from foldopt.spec import parse_spec
+    from foldopt.sweep import read_sweep_spec
+
+    configs = sorted((Path(__file__).parent.parent / "configs").rglob("*.yaml"))
+    assert len(configs) >= 8
+    for path in configs:
+        mapping, _, _ = read_sweep_spec(path)  # a sweep section, if any, set aside
+        sheet = build_sheet(parse_spec(mapping))
+        assert sheet.crease.table is not None, path.name
+        assert sheet.sheet_table is not None, path.name
+        assert sheet.edge_table is not None, path.name
