@@ -43,7 +43,7 @@ class LegendreBasis:
     def vander(self, s: np.ndarray) -> np.ndarray:
         """``V``, ``(len(s), size)``: ``P_j(t(s))`` by the three-term recurrence.
 
-        The same numbers as ``numpy.polynomial.legendre.legvander`` with a
+        ``numpy.polynomial.legendre.legvander`` (to round-off) with a
         fraction of its call overhead (this runs several times per energy
         evaluation): ``P_j = ((2j - 1) t P_(j-1) - (j - 1) P_(j-2)) / j``.
         """

@@ -71,8 +71,9 @@ class HermiteTable:
     Built from exact values, first and second derivatives at the grid points;
     evaluating any number of points costs a fixed handful of numpy calls
     (one gather and one batched product), independent of how the functions
-    were defined. Each cell holds the power-series coefficients of the
-    values and of the first derivatives in the local ``t in [0, 1]``.
+    were defined. Each cell holds the power-series coefficients, in the
+    local ``t in [0, 1]``, of the values and of the first derivatives (and,
+    with ``orders=2``, of the second derivatives).
     """
 
     def __init__(self, s0: float, s1: float, values: np.ndarray, first: np.ndarray,

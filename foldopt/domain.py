@@ -133,7 +133,8 @@ def _end_hits(origin: np.ndarray, ex: np.ndarray, ey: np.ndarray, ends: np.ndarr
 
 
 def edge_points(sheet: Sheet, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``chi`` and ``chi'`` of the edges at ``u``: ``(len(u), 4)`` = x, y, x', y'.
+    """``chi`` and ``chi'`` of the edges at ``u``: ``(len(u), 4)`` = x, y, x', y'
+    (6 columns from a table, see below).
 
     ``rows`` is 0 (left) or 1 (right) per point. From the sheet's fast table
     (accurate to ~1e-14) when it has one, else exactly. The table also gives
@@ -260,7 +261,7 @@ def exits_flat(
         u_new = np.minimum(np.maximum(u - step, s0), s1)
         du = u_new - u
         u = u_new
-        previous, largest = largest, float(np.abs(du).max())
+        previous, largest = largest, float(np.abs(du).max(initial=0.0))
         if largest <= tol or (largest <= settle and largest <= 0.01 * previous):
             break
     converged = np.abs(du) <= (settle if largest <= settle else tol)
@@ -279,9 +280,10 @@ def exits_flat(
     v_edge = rel_x * ex + rel_y * ey
     interior = (u > s0) & (u < s1)
     edge_ok = ok & (v_edge > min_v) & interior
-    # Newton pinned at an end means the edge is not crossed between the ends;
-    # anything else unsettled is scanned
-    retry = interior & ~ok
+    # Newton pinned at an end (settled there) means the edge is not crossed
+    # between the ends; anything else unsettled, also a Newton that was still
+    # cycling when it stopped at an end, is scanned
+    retry = ~ok & (interior | ~converged)
     v_edge = np.where(edge_ok, v_edge, np.inf)
     u = np.where(edge_ok, u, np.nan)
     tangent = c[:, 2:]

@@ -216,6 +216,12 @@ class QuadraturePoints:
 #: the crease ends lead the :class:`QuadraturePoints`
 _ENDS = 4
 
+#: rows of :class:`QuadraturePoints` filled from ``Sheet.sheet_table``, and its columns
+_SHEET_TABLE_ROWS = [QuadraturePoints.ROWS.index(name) for name in (
+    "theta", "start_x", "start_y", "kappa_g", "kappa_g_prime",
+    "chi_x", "chi_y", "chi_x'", "chi_y'", "chi_x''", "chi_y''")]
+_SHEET_TABLE_COLUMNS = [0, 1, 2, 5, 11, 3, 4, 9, 10, 15, 16]
+
 
 def _edge_rows(sheet: Sheet, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
     """``chi``, ``chi'``, ``chi''`` of the edge at ``s`` as rows ``(6, n)`` (``chi''``
@@ -248,7 +254,7 @@ class EnergyModel:
     nodes : int
         Gauss-Legendre nodes along the crease (composite: split at the
         inflections of ``kappa_g``, and, per evaluation, where rulings start
-        leaving through an end; see :func:`foldopt.domain.corner_breakpoints`).
+        leaving through an end; see :meth:`_corner_roots`).
     K, gamma0 : float
         Crease stiffness and preset angle [eq. 20].
     crease_energy : bool
@@ -281,7 +287,7 @@ class EnergyModel:
         self.evaluations = 0
         n = self.s.size
         self._n = n
-        # the base points: nodes of both sides, then the ends of both sides
+        # the base points: the ends of both sides, then the nodes of both sides
         ends = np.array([crease.s0, crease.s1])
         theta_s, start = crease.evaluate(self.s)
         theta_e, start_e = crease.evaluate(ends)
@@ -465,9 +471,8 @@ class EnergyModel:
         panel = np.empty((len(QuadraturePoints.ROWS), s.size))
         table = self.sheet.sheet_table
         if table is not None:  # the crease and the edge beside it in one evaluation
-            r = table(s, rows).T
-            panel[[5, 7, 8, 3, 4]] = r[[0, 1, 2, 5, 11]]  # theta, f, kappa_g, kappa_g'
-            panel[9:15] = r[[3, 4, 9, 10, 15, 16]]  # chi, chi', chi''
+            r = table(s, rows).T  # columns: see Sheet.sheet_table
+            panel[_SHEET_TABLE_ROWS] = r[_SHEET_TABLE_COLUMNS]
         else:
             panel[5], panel[7], panel[8], _, _ = self._crease_at(s)
             panel[9:15] = _edge_rows(self.sheet, rows, s)
@@ -543,25 +548,27 @@ class EnergyModel:
         ahead = along > 0
         ha, hb = h[..., :-1], h[..., 1:]
         bracketed = (ha * hb < 0) & (ahead[..., :-1] | ahead[..., 1:])
-        # across an inflection the ruling may flip and h jump: that sign change is
-        # the inflection itself, where the quadrature is split already
         side, code, j = (bracketed & self._smooth_brackets).nonzero()
+        a, b = self._ext_s[j], self._ext_s[j + 1]
+        h_a = h[side, code, j]
+        if side.size:
+            turn = self._ext_kappa_g + sig * angle_b.beta_prime[idx]
+            dh = turn[:, None] * along - (ct * ey - st * ex)[:, None]
+            brackets = zip(h_a.tolist(), h[side, code, j + 1].tolist(),
+                           dh[side, code, j].tolist(), dh[side, code, j + 1].tolist(),
+                           a.tolist(), b.tolist(), strict=True)
+            x, curvature = np.array([_hermite_root(*bracket) for bracket in brackets]).T
+        else:
+            x = curvature = np.empty(0)
+        across = bracketed & ~self._smooth_brackets
+        if across.any():  # sign changes across an inflection: roots beside the jump?
+            side, code, j, a, b, h_a, x, curvature = (
+                np.concatenate(pair) for pair in zip(
+                    (side, code, j, a, b, h_a, x, curvature),
+                    self._beside_inflections(across, h, local), strict=True))
         if side.size == 0:
             return [np.empty(0), np.empty(0)], bracketed
-        turn = self._ext_kappa_g + sig * angle_b.beta_prime[idx]
-        dh = turn[:, None] * along - (ct * ey - st * ex)[:, None]
-        at_a, at_b = (side, code, j), (side, code, j + 1)
-        brackets = zip(h[at_a].tolist(), h[at_b].tolist(), dh[at_a].tolist(),
-                       dh[at_b].tolist(), self._ext_s[j].tolist(), self._ext_s[j + 1].tolist(),
-                       strict=True)
-        x, curvature = np.array([_hermite_root(*bracket) for bracket in brackets]).T
-        a, b = self._ext_s[j], self._ext_s[j + 1]
-        tol = 1e-12 * max(1.0, self.sheet.crease.length)
-        for _ in range(8):  # Newton leaves an error ~ (h'' / 2 h') step^2
-            step = self._corner_newton_step(side, code, x, local, a, b)
-            x = x - step
-            if np.all(curvature * step * step <= tol):
-                break
+        x = self._corner_newton(side, code, x, curvature, a, b, h_a < 0, local)
         # a root on an end (a ruling along the end segment) splits nothing
         crease = self.sheet.crease
         near = 1e-9 * max(1.0, crease.length)
@@ -572,10 +579,57 @@ class EnergyModel:
                 out[k].append(root)
         return [np.array(sorted(set(roots))) for roots in out], bracketed
 
-    def _corner_newton_step(self, side: np.ndarray, code: np.ndarray, x: np.ndarray,
-                            local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """The step of one exact Newton iteration on ``h`` (see :meth:`_corner_roots`);
-        0 where it would leave ``[a, b]``."""
+    def _beside_inflections(self, across: np.ndarray, h: np.ndarray, local: np.ndarray):
+        """Brackets of corner roots in the brackets ``across`` that hold an inflection.
+
+        There the ruling may flip (``beta`` jumps between ~0 and ~pi) and ``h``
+        jump, which is a sign change with no root: the inflection is a
+        breakpoint anyway. ``h`` just beside the inflection, on each side,
+        tells whether a root lies between it and the node; each such part is
+        returned as a bracket (secant start), as arrays
+        ``(side, code, j, a, b, h(a), x0, curvature)``.
+        """
+        side, code, j = across.nonzero()
+        lo, hi = self._ext_s[j], self._ext_s[j + 1]
+        infl = self.inflections[None, :]
+        s_i = self.inflections[((infl > lo[:, None]) & (infl < hi[:, None])).argmax(axis=1)]
+        eps = 1e-9 * max(1.0, self.sheet.crease.length)
+        h_lo, h_hi = h[side, code, j], h[side, code, j + 1]
+        before, _ = self._corner_h(side, code, s_i - eps, local)
+        after, _ = self._corner_h(side, code, s_i + eps, local)
+        left = (before < 0) != (h_lo < 0)
+        right = (after < 0) != (h_hi < 0)
+        parts = []
+        for keep, a, b, ha, hb in ((left, lo, s_i - eps, h_lo, before),
+                                   (right, s_i + eps, hi, after, h_hi)):
+            a, b, ha, hb = a[keep], b[keep], ha[keep], hb[keep]
+            parts.append((side[keep], code[keep], j[keep], a, b, ha,
+                          (a * hb - b * ha) / (hb - ha), 1.0 / np.maximum(b - a, 1e-300)))
+        return (np.concatenate(column) for column in zip(*parts, strict=True))
+
+    def _corner_newton(self, side: np.ndarray, code: np.ndarray, x: np.ndarray,
+                       curvature: np.ndarray, a: np.ndarray, b: np.ndarray,
+                       negative_a: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """Roots of ``h`` in the brackets ``[a, b]`` from ``x``: Newton, bisecting where a
+        step would leave the bracket; done where ``curvature * step^2`` (Newton's
+        error left, ``curvature ~ |h'' / 2 h'|``) or the bracket is below 1e-12."""
+        tol = 1e-12 * max(1.0, self.sheet.crease.length)
+        for _ in range(60):
+            hx, dhx = self._corner_h(side, code, x, local)
+            right = (hx < 0) == negative_a  # the root lies right of x
+            a, b = np.where(right, x, a), np.where(right, b, x)
+            newton = x - hx / dhx
+            inside = (newton > a) & (newton < b)  # False for nan
+            new = np.where(hx == 0, x, np.where(inside, newton, 0.5 * (a + b)))
+            step = new - x
+            x = new
+            if np.all((hx == 0) | (inside & (curvature * step * step <= tol)) | (b - a <= tol)):
+                break
+        return x
+
+    def _corner_h(self, side: np.ndarray, code: np.ndarray, x: np.ndarray,
+                  local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h`` and ``dh/ds`` (see :meth:`_corner_roots`) evaluated exactly at ``x``."""
         theta, fx, fy, k, kp = self._crease_at(x)  # from the table: kappa_g to ~1e-12
         sigma = 1.0 - 2.0 * side
         values = (self.basis.vander(x) @ local).T
@@ -587,8 +641,7 @@ class EnergyModel:
         rx, ry = corner[:, 0] - fx, corner[:, 1] - fy
         h = rx * ey - ry * ex
         dh = (k + sigma * sf.beta_prime) * (rx * ex + ry * ey) - (ct * ey - st * ex)
-        step = h / dh
-        return np.where((x - step >= a) & (x - step <= b), step, 0.0)
+        return h, dh
 
     def _grazing(self, through: np.ndarray, cos_e: np.ndarray, bracketed: np.ndarray,
                  tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray) -> list[np.ndarray] | None:

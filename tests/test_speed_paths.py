@@ -304,3 +304,48 @@ def test_every_shipped_config_gets_the_fast_tables():
         assert sheet.crease.table is not None, path.name
         assert sheet.sheet_table is not None, path.name
         assert sheet.edge_table is not None, path.name
+
+
+def test_no_rulings_give_no_exits():
+    ex = ruling_exits(SHEETS["circle"], "left", np.empty(0), np.empty(0))
+    assert ex.v_exit.size == 0 and ex.through.size == 0 and ex.fallbacks == 0
+
+
+def _first_hit(origin, e, points):
+    """Brute force: the distance along the ray to the first crossing of a polyline."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    denom = e[0] * ab[:, 1] - e[1] * ab[:, 0]
+    rel = a - origin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = (rel[:, 0] * ab[:, 1] - rel[:, 1] * ab[:, 0]) / denom
+        mu = (rel[:, 0] * e[1] - rel[:, 1] * e[0]) / denom
+    hit = (mu >= 0) & (mu <= 1) & (v > 1e-9)
+    return v[hit].min() if hit.any() else np.inf
+
+
+def test_exits_against_brute_force_ray_casting_where_newton_cycles():
+    """A wild fold of the cosine sheet where Newton on the edge parameter cycles
+    for some rulings (one that stopped at an end unsettled used to be taken as
+    'no crossing', v_exit = 0): every ruling gets the distance of a brute-force
+    ray cast against fine polylines of the edge and the ends (the crease is
+    not a boundary of the model: a ruling that would cross it again is not
+    checked there, see docs/robustness.md)."""
+    sheet = SHEETS["cosine"]
+    crease = sheet.crease
+    model = EnergyModel(sheet, degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
+    ev = model.evaluate(*_fold(9, -0.6))
+    u = np.linspace(crease.s0, crease.s1, 40001)
+    theta_s, start = crease.evaluate(model.s)
+    checked = 0
+    for side, sigma in SIGMA.items():
+        boundary = [sheet.edge(side, u), sheet.corners[side][0], sheet.corners[side][1]]
+        beta = ev.sides[side].beta
+        for i in range(model.s.size):
+            angle = theta_s[i] + sigma * beta[i]
+            e = np.array([np.cos(angle), np.sin(angle)])
+            v = min(_first_hit(start[i], e, pts) for pts in boundary)
+            if np.isfinite(v):
+                assert ev.exits[side].v_exit[i] == pytest.approx(v, rel=1e-6, abs=1e-8), (side, i)
+                checked += 1
+    assert checked > 80
