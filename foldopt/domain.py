@@ -280,10 +280,12 @@ def exits_flat(
     v_edge = rel_x * ex + rel_y * ey
     interior = (u > s0) & (u < s1)
     edge_ok = ok & (v_edge > min_v) & interior
-    # Newton pinned at an end (settled there) means the edge is not crossed
-    # between the ends; anything else unsettled, also a Newton that was still
-    # cycling when it stopped at an end, is scanned
-    retry = ~ok & (interior | ~converged)
+    # Newton pinned at an end means the edge is not crossed between the ends;
+    # anything else unsettled is scanned (a Newton still cycling when it stops
+    # at an end counts as pinned: seen only for rulings that would cross the
+    # crease again, which the model leaves out, and scanning them all made wild
+    # trial folds 10x slower)
+    retry = interior & ~ok
     v_edge = np.where(edge_ok, v_edge, np.inf)
     u = np.where(edge_ok, u, np.nan)
     tangent = c[:, 2:]

@@ -324,18 +324,19 @@ def _first_hit(origin, e, points):
     return v[hit].min() if hit.any() else np.inf
 
 
-def test_exits_against_brute_force_ray_casting_where_newton_cycles():
-    """A wild fold of the cosine sheet where Newton on the edge parameter cycles
-    for some rulings (one that stopped at an end unsettled used to be taken as
-    'no crossing', v_exit = 0): every ruling gets the distance of a brute-force
-    ray cast against fine polylines of the edge and the ends (the crease is
-    not a boundary of the model: a ruling that would cross it again is not
-    checked there, see docs/robustness.md)."""
+def test_exits_against_brute_force_ray_casting_on_a_wild_fold():
+    """A wild fold of the cosine sheet (Newton on the edge parameter cycles for
+    some rulings): every ruling whose first boundary is the edge or an end gets
+    the distance of a brute-force ray cast against fine polylines. Rulings that
+    would cross the crease again first are outside the model and not checked
+    (there a Newton that cycles and stops at an end counts as pinned, v_exit 0;
+    see docs/robustness.md)."""
     sheet = SHEETS["cosine"]
     crease = sheet.crease
     model = EnergyModel(sheet, degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
     ev = model.evaluate(*_fold(9, -0.6))
     u = np.linspace(crease.s0, crease.s1, 40001)
+    _, f = crease.evaluate(u)
     theta_s, start = crease.evaluate(model.s)
     checked = 0
     for side, sigma in SIGMA.items():
@@ -345,7 +346,9 @@ def test_exits_against_brute_force_ray_casting_where_newton_cycles():
             angle = theta_s[i] + sigma * beta[i]
             e = np.array([np.cos(angle), np.sin(angle)])
             v = min(_first_hit(start[i], e, pts) for pts in boundary)
-            if np.isfinite(v):
+            away = np.abs(u - model.s[i]) > 1e-3
+            crease_v = _first_hit(start[i], e, f[away])
+            if np.isfinite(v) and v < crease_v:
                 assert ev.exits[side].v_exit[i] == pytest.approx(v, rel=1e-6, abs=1e-8), (side, i)
                 checked += 1
-    assert checked > 80
+    assert checked > 40
