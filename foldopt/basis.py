@@ -113,22 +113,20 @@ def gauss_legendre(s0: float, s1: float, nodes: int) -> tuple[np.ndarray, np.nda
 
 
 def composite_gauss(
-    s0: float, s1: float, breaks: np.ndarray, nodes: int, *, per_panel: int | None = None
+    s0: float, s1: float, breaks: np.ndarray, nodes: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre on the panels of ``[s0, s1]`` split at ``breaks``.
 
-    Each panel gets ``per_panel`` nodes, or (default) a share of ``nodes``
-    proportional to its length, at least 8: spectrally accurate for an
-    integrand that is smooth on each panel but has kinks at ``breaks``.
+    Each panel gets a share of ``nodes`` proportional to its length, at least
+    8: spectrally accurate for an integrand that is smooth on each panel but
+    has kinks at ``breaks``. (Panels of one rule each: :func:`panel_gauss`.)
     """
     inner = np.asarray(breaks, dtype=float)
     inner = np.unique(inner[(inner > s0) & (inner < s1)])
     edges = np.concatenate([[s0], inner, [s1]])
-    if per_panel:  # every panel alike: one vectorized map
-        return panel_gauss(edges[:-1], edges[1:], _leggauss(per_panel))
     s_all, w_all = [], []
     for a, b in itertools.pairwise(edges):
-        n = per_panel or max(8, round(nodes * (b - a) / (s1 - s0)))
+        n = max(8, round(nodes * (b - a) / (s1 - s0)))
         s, w = gauss_legendre(a, b, n)
         s_all.append(s)
         w_all.append(w)

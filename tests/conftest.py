@@ -207,3 +207,16 @@ def cheap_spec(mode: str) -> dict:
         "basis": {"degree": 2, "nodes": 16},
         "solver": {"grid_points": 41},
     }
+
+
+def random_fold(seed: int, tilt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Degree-6 Legendre coefficients of a random smooth fold (``gamma ~ 1.3``,
+    mean torsion ``tilt``), decaying like ``1 / (k + 1)^2``: the test points of
+    the gradient and fast-path tests."""
+    rng = np.random.default_rng(seed)
+    decay = (1 + np.arange(7)) ** 2
+    tau = 0.3 * rng.normal(size=7) / decay
+    gamma = 0.3 * rng.normal(size=7) / decay
+    tau[0] += tilt
+    gamma[0] = 1.3
+    return tau, gamma

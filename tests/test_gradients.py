@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_fold
 
 from foldopt.crease import FlatCrease, Sheet
 from foldopt.energy import EnergyModel
@@ -24,14 +25,6 @@ def _sheet(kind: str) -> Sheet:
                  _constant(-0.1))
 
 
-def _fold(seed: int, tilt: float):
-    rng = np.random.default_rng(seed)
-    decay = (1 + np.arange(7)) ** 2
-    tau = 0.3 * rng.normal(size=7) / decay
-    gamma = 0.3 * rng.normal(size=7) / decay
-    tau[0] += tilt
-    gamma[0] = 1.3
-    return tau, gamma
 
 
 CASES = [("circle", 4, 0.3), ("circle", 5, 0.3), ("circle", 8, 0.3), ("circle", 6, 0.0),
@@ -41,7 +34,7 @@ CASES = [("circle", 4, 0.3), ("circle", 5, 0.3), ("circle", 8, 0.3), ("circle", 
 @pytest.mark.parametrize(("kind", "seed", "tilt"), CASES)
 def test_gradient_matches_central_differences(kind, seed, tilt):
     model = EnergyModel(_sheet(kind), degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
-    tau, gamma = _fold(seed, tilt)
+    tau, gamma = random_fold(seed, tilt)
     ev = model.evaluate(tau, gamma, gradient=True)
     assert ev.min_upsilon > 0, "the test point must be feasible"
     x = np.concatenate([tau, gamma])
@@ -67,6 +60,6 @@ def test_cases_cover_end_exits():
     counts = 0
     for kind, seed, tilt in CASES:
         model = EnergyModel(_sheet(kind), degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
-        ev = model.evaluate(*_fold(seed, tilt))
+        ev = model.evaluate(*random_fold(seed, tilt))
         counts += sum(int(np.count_nonzero(e.through)) for e in ev.exits.values())
     assert counts > 20

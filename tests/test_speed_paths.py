@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_fold
 
 from foldopt.crease import SIGMA, FlatCrease, Sheet
 from foldopt.domain import corner_breakpoints, exits_flat, ruling_exits
@@ -33,14 +34,6 @@ def _sheets() -> dict[str, Sheet]:
 SHEETS = _sheets()
 
 
-def _fold(seed: int, tilt: float):
-    rng = np.random.default_rng(seed)
-    decay = (1 + np.arange(7)) ** 2
-    tau = 0.3 * rng.normal(size=7) / decay
-    gamma = 0.3 * rng.normal(size=7) / decay
-    tau[0] += tilt
-    gamma[0] = 1.3
-    return tau, gamma
 
 
 @pytest.mark.parametrize("name", list(SHEETS))
@@ -228,7 +221,7 @@ def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
     classes), to 1e-11; any further split is a ruling through a corner whose
     view is blocked (h = 0 there), which splits a smooth integrand."""
     model = EnergyModel(SHEETS[name], degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
-    tau, gamma = _fold(seed, tilt)
+    tau, gamma = random_fold(seed, tilt)
     ev = model.evaluate(tau, gamma)
     crease = model.sheet.crease
     total = 0
@@ -258,7 +251,7 @@ def test_corner_search_matches_corner_breakpoints(name, seed, tilt):
 def test_energy_without_tables_is_the_same(name, seed, tilt, monkeypatch):
     """With the tables switched off (exact evaluation everywhere) nothing changes."""
     sheet = SHEETS[name]
-    tau, gamma = _fold(seed, tilt)
+    tau, gamma = random_fold(seed, tilt)
     fast = EnergyModel(sheet, degree=6, nodes=48, K=30.0, gamma0=np.pi / 2)
     ev_fast = fast.evaluate(tau, gamma, gradient=True)
     exact_sheet = Sheet(FlatCrease(sheet.crease.s0, sheet.crease.s1, sheet.crease.kappa_g,
@@ -334,7 +327,7 @@ def test_exits_against_brute_force_ray_casting_on_a_wild_fold():
     sheet = SHEETS["cosine"]
     crease = sheet.crease
     model = EnergyModel(sheet, degree=6, nodes=64, K=30.0, gamma0=np.pi / 2)
-    ev = model.evaluate(*_fold(9, -0.6))
+    ev = model.evaluate(*random_fold(9, -0.6))
     u = np.linspace(crease.s0, crease.s1, 40001)
     _, f = crease.evaluate(u)
     theta_s, start = crease.evaluate(model.s)
