@@ -44,13 +44,16 @@ class Widening:
 
     #: the fold relaxed flat on the way (the solution is then the flat sheet)
     flat: bool = False
+    #: the time limit ended the widening short of the full sheet: ``model`` is the
+    #: narrower sheet the solution is a fold of
+    stopped: bool = False
 
     def describe(self) -> str:
         if self.flat:
             return (f"the sheet relaxes flat (at {self.scales[-1]:.3g} of its width the fold "
                     f"angle reached its lower bound everywhere): the result is the flat "
                     f"sheet, gamma = tau = 0")
-        if len(self.scales) == 1:
+        if len(self.scales) == 1 or self.stopped:
             return ""
         return (f"reached by widening the sheet from {self.scales[0]:.3g} of its width in "
                 f"{len(self.scales) - 1} steps")
@@ -60,11 +63,23 @@ def _is_flat(solution: Solution) -> bool:
     return bool(np.all(solution.evaluation.crease.gamma <= FLAT_GAMMA))
 
 
-def _on(model: EnergyModel, solution: Solution, message: str) -> Solution:
-    """``solution``'s fields evaluated on ``model`` (not converged: ``message`` says why)."""
-    ev = model.evaluate(solution.tau_coeffs, solution.gamma_coeffs)
-    return Solution(solution.tau_coeffs, solution.gamma_coeffs, ev, False, message,
-                    solution.iterations, solution.evaluations, solution.seconds)
+def _timed_out(solution: Solution) -> bool:
+    return solution.message.startswith("time limit")
+
+
+def _is_fold(solution: Solution) -> bool:
+    """``solution`` is a fold that exists: finite energy, every ruling short of its
+    edge of regression (a time-limited iterate may be neither)."""
+    ev = solution.evaluation
+    return bool(np.isfinite(ev.total) and np.isfinite(ev.min_upsilon) and ev.min_upsilon > 0)
+
+
+def _state(model: EnergyModel, tau: np.ndarray, gamma: np.ndarray, like: Solution,
+           message: str) -> Solution:
+    """The fold ``(tau, gamma)`` evaluated on ``model`` (not converged: ``message``)."""
+    ev = model.evaluate(tau, gamma)
+    return Solution(np.array(tau, dtype=float), np.array(gamma, dtype=float), ev, False, message,
+                    like.iterations, like.evaluations, like.seconds)
 
 
 def _flat(model: EnergyModel, solution: Solution) -> Solution:
@@ -73,6 +88,28 @@ def _flat(model: EnergyModel, solution: Solution) -> Solution:
     ev = model.evaluate(zero, zero)
     return Solution(zero, zero.copy(), ev, solution.success, solution.message,
                     solution.iterations, solution.evaluations, solution.seconds)
+
+
+def _stopped(model: EnergyModel, scale: float, solution: Solution, start: Solution,
+             scales: list[float]) -> Widening:
+    """The time limit ended ``solution`` (a solve on ``model``, ``scale`` of the width,
+    from ``start``, a fold): the last fold that exists, on the sheet it exists on.
+
+    The iterate if it is a fold, else the start of that solve. It is *not* evaluated
+    on the full sheet: a narrow band's fold carried to the full band can have its
+    rulings past their edge of regression and an energy that means nothing (issue 12).
+    """
+    fold = solution if _is_fold(solution) else start
+    which = "the last iterate" if fold is solution else "the start of that solve"
+    reason = solution.message.split(";")[0]
+    if scale < 1.0:
+        message = (f"{reason}: the widening stopped at {scale:.3g} of the sheet's width; "
+                   f"the fold written is {which} there, a fold of that narrower sheet "
+                   f"(E = {fold.evaluation.total:.6g}), not of the full sheet")
+    else:
+        message = f"{reason}; the fold written is {which} (E = {fold.evaluation.total:.6g})"
+    return Widening(_state(model, fold.tau_coeffs, fold.gamma_coeffs, solution, message),
+                    model, tuple(scales), stopped=scale < 1.0)
 
 
 def solve_by_widening(
@@ -112,29 +149,45 @@ def solve_by_widening(
                     f"{exc} (also on a sheet {scale:.3g} as wide)") from None
             scale /= 2
     scales = [scale]
-    growth = 1.0
+    if _timed_out(solution):
+        start = _state(model, tau, gamma, solution, "the start")
+        return _stopped(model, scale, solution, start, scales)
     if _is_flat(solution):
         return Widening(_flat(model_at(1.0), solution), model_at(1.0), tuple(scales), True)
+    growth = 1.0
+    last_error = ""
+    failed: set[float] = set()  # targets whose start was infeasible from this scale
     while scale < 1.0:
         target = min(1.0, scale * (1.0 + growth))
-        model = model_at(target)
-        try:
-            solution = solve_on(model, solution.tau_coeffs, solution.gamma_coeffs,
-                                margin=None if target == 1.0 else step_margin,
-                                start_margin=START_MARGIN)
-        except InfeasibleStartError as exc:
+        if target in failed:  # the clipped step is the one that just failed
             growth /= 2
             if scale * growth < SMALLEST_STEP:
-                raise InfeasibleStartError(
-                    f"{exc} (widening the sheet stopped at {scale:.3g} of its width)") from None
+                raise InfeasibleStartError(last_error)
             continue
-        scale = target
+        model = model_at(target)
+        try:
+            step = solve_on(model, solution.tau_coeffs, solution.gamma_coeffs,
+                            margin=None if target == 1.0 else step_margin,
+                            start_margin=START_MARGIN)
+        except InfeasibleStartError as exc:
+            step = None
+            last_error = f"{exc} (widening the sheet stopped at {scale:.3g} of its width)"
+        if step is not None and _timed_out(step):  # the start passed: it is a fold
+            start = _state(model, solution.tau_coeffs, solution.gamma_coeffs, step, "the start")
+            return _stopped(model, target, step, start, [*scales, target])
+        if step is None or not _is_fold(step):  # no fold of the wider sheet from here
+            if step is not None:
+                last_error = (f"widening the sheet stopped at {scale:.3g} of its width: the "
+                              f"solve at {target:.3g} ended past an edge of regression "
+                              f"({step.message})")
+            failed.add(target)
+            growth /= 2
+            if scale * growth < SMALLEST_STEP:
+                raise InfeasibleStartError(last_error)
+            continue
+        solution, scale = step, target
         scales.append(scale)
-        if solution.message.startswith("time limit") and scale < 1.0:
-            model = model_at(1.0)
-            return Widening(_on(model, solution, f"{solution.message}, while widening the "
-                                f"sheet at {scale:.3g} of its width: the fold written is "
-                                f"that iterate on the full sheet"), model, tuple(scales))
+        failed = set()
         if _is_flat(solution):
             return Widening(_flat(model_at(1.0), solution), model_at(1.0), tuple(scales), True)
         growth = min(1.0, 2.0 * growth)

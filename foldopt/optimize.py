@@ -79,6 +79,10 @@ class Solution:
     seconds: float
 
 
+class _OutOfTime(Exception):
+    """The time limit ran out inside an iteration (between two evaluations)."""
+
+
 class Problem:
     """What SLSQP sees in one mode: the free variables, the scaled objective and the
     constraints with their exact derivatives, all from one shared evaluation per point.
@@ -90,8 +94,11 @@ class Problem:
 
     def __init__(self, model: EnergyModel, mode: str, tau_start: np.ndarray,
                  gamma_start: np.ndarray, margin: float, scale: float, *,
-                 closure: Closure | None = None, gauge: np.ndarray | None = None) -> None:
+                 closure: Closure | None = None, gauge: np.ndarray | None = None,
+                 deadline: float | None = None) -> None:
         self.model, self.mode, self.margin, self.scale = model, mode, margin, scale
+        #: ``time.perf_counter()`` after which no new point is evaluated (``_OutOfTime``)
+        self.deadline = deadline
         self.gamma_start = gamma_start
         self.closure = closure
         #: linear gauge rows on (tau, gamma) coefficients (a closed crease's free rotation)
@@ -115,6 +122,8 @@ class Problem:
         x = np.asarray(x, dtype=float)
         if self._last is not None and np.array_equal(self._last[0], x):
             return self._last[1]
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise _OutOfTime
         ev = self.model.evaluate(*self.unpack(x), gradient=True)
         self._last = (x.copy(), ev)
         return ev
@@ -250,13 +259,16 @@ def solve(
     if not np.all(np.isfinite(violated)) or violated.min() < -START_TOL:
         raise InfeasibleStartError(model.describe_violation(start, required))
     problem = Problem(model, mode, tau_start, gamma_start, margin,
-                      max(abs(start.total), 1e-12), closure=closure, gauge=gauge)
+                      max(abs(start.total), 1e-12), closure=closure, gauge=gauge,
+                      deadline=None if time_limit is None else t_begin + time_limit)
     problem.check_counts()
     iteration = [0]
     timed_out = [False]
+    last_x = [problem.x0]  # the last iterate (the start before the first)
 
     def on_iteration(xk):
         iteration[0] += 1
+        last_x[0] = np.array(xk, dtype=float)
         if callback is not None:
             callback(iteration[0], problem.at(xk).total)
         if time_limit is not None and time.perf_counter() - t_begin > time_limit:
@@ -264,28 +276,33 @@ def solve(
             raise StopIteration
 
     with single_threaded_blas():
-        res = minimize(problem.objective, problem.x0, jac=problem.objective_gradient,
-                       method="SLSQP", constraints=problem.constraints(),
-                       options={"maxiter": maxiter, "ftol": ftol}, callback=on_iteration)
-    tau_c, gamma_c = problem.unpack(np.asarray(res.x, dtype=float))
+        try:
+            res = minimize(problem.objective, problem.x0, jac=problem.objective_gradient,
+                           method="SLSQP", constraints=problem.constraints(),
+                           options={"maxiter": maxiter, "ftol": ftol}, callback=on_iteration)
+            x_end, nit, converged = np.asarray(res.x, dtype=float), int(res.nit), bool(res.success)
+            message = str(res.message)
+        except _OutOfTime:  # inside an iteration (a line search): keep the last iterate
+            timed_out[0] = True
+            x_end, nit, converged, message = last_x[0], iteration[0], False, ""
+    tau_c, gamma_c = problem.unpack(x_end)
     final = model.evaluate(tau_c, gamma_c)
     feasible = bool(np.all(model.inequalities(final, margin) >= -1e-9))
     closed = closure is None or np.abs(closure(tau_c, gamma_c).residual).max() <= CLOSURE_TOL
-    success = bool(res.success) and feasible and closed and np.isfinite(final.total)
-    message = str(res.message)
+    success = converged and feasible and closed and np.isfinite(final.total)
     if timed_out[0]:
         success = False
         message = (f"time limit reached: stopped after {iteration[0]} iterations and "
                    f"{time.perf_counter() - t_begin:.0f} s (solver.time_limit = "
                    f"{time_limit:g} s); the fold written is the last iterate")
-    if res.success and not feasible:
+    if converged and not feasible:
         message += f"; but the end point violates the constraints (min upsilon_exit " \
                    f"{final.min_upsilon:.3g} < margin {margin:g})"
-    if res.success and not closed:
+    if converged and not closed:
         r = closure(tau_c, gamma_c)
         message += (f"; but the fold does not close (rotation {r.rotation:.3g} rad, "
                     f"position {r.position:.3g} of the length)")
     return Solution(
-        tau_c.copy(), gamma_c.copy(), final, success, message, int(res.nit),
+        tau_c.copy(), gamma_c.copy(), final, success, message, nit,
         model.evaluations - evals_before, time.perf_counter() - t_begin,
     )

@@ -1,0 +1,142 @@
+"""The widening continuation (foldopt.continuation) and the time limit inside a solve.
+
+The widening tests drive :func:`solve_by_widening` with a stand-in model whose
+feasibility and energy are known in closed form, so that what it returns can be
+checked exactly without a real solve.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from foldopt.continuation import solve_by_widening
+from foldopt.crease import FlatCrease, Sheet
+from foldopt.energy import EnergyModel
+from foldopt.optimize import InfeasibleStartError, Solution, solve
+
+#: the energy the stand-in gives a fold past its edge of regression (what the
+#: real model's barrier gives such a fold: millions, meaningless)
+ABSURD = 3.0e6
+
+
+@dataclass(frozen=True)
+class _Crease:
+    gamma: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Evaluation:
+    total: float
+    min_upsilon: float
+    crease: _Crease
+
+
+@dataclass(frozen=True)
+class _Model:
+    """A sheet at ``scale`` of its width: the fold ``x = tau[0]`` has
+    ``upsilon = 1 - 4 scale x`` and energy ``scale x^2`` (``ABSURD`` past its edge of
+    regression)."""
+
+    scale: float
+
+    def evaluate(self, tau: np.ndarray, gamma: np.ndarray) -> _Evaluation:
+        x = float(tau[0])
+        upsilon = 1.0 - 4.0 * self.scale * x
+        total = self.scale * x * x if upsilon > 0 else ABSURD
+        return _Evaluation(total, upsilon, _Crease(np.full(4, float(gamma[0]))))
+
+
+def _solution(model: _Model, x: float, message: str, success: bool) -> Solution:
+    tau, gamma = np.array([x]), np.array([1.0])
+    return Solution(tau, gamma, model.evaluate(tau, gamma), success, message, 1, 1, 0.0)
+
+
+def _solve_on(ends: dict[float, tuple[float, str]]):
+    """A solve that ends at ``ends[scale] = (x, message)`` ("time limit ..." for one
+    the time limit stopped; x = 0.2, converged, at any other), refusing starts below
+    their margin."""
+    def solve_on(model, tau, gamma, *, margin=None, start_margin=None):
+        required = 1e-3 if margin is None else margin
+        required = required if start_margin is None else start_margin
+        if model.evaluate(tau, gamma).min_upsilon < required:
+            raise InfeasibleStartError(f"start infeasible at {model.scale}")
+        x, message = ends.get(model.scale, (0.2, "Optimization terminated successfully"))
+        return _solution(model, x, message, not message.startswith("time limit"))
+    return solve_on
+
+
+def test_the_widening_reaches_the_full_sheet_in_steps():
+    """Start x = 0.5 is infeasible at widths 1 and 0.5 (upsilon -1, 0), feasible at
+    0.25; each solve ends at x = 0.2 (upsilon 0.2 on the full sheet)."""
+    ends = {f: (0.2, "Optimization terminated successfully") for f in (0.25, 0.5, 1.0)}
+    w = solve_by_widening(_Model, _solve_on(ends), np.array([0.5]), np.array([1.0]))
+    assert w.scales == (0.25, 0.5, 1.0)
+    assert w.model.scale == 1.0 and not w.stopped
+    assert w.solution.evaluation.total == pytest.approx(0.04)
+
+
+def test_a_time_limit_while_widening_does_not_report_an_absurd_energy():
+    """Issue 12: the step to 0.5 of the width is stopped by the time limit at an
+    iterate past its edge of regression (x = 2). The fold written must be a fold
+    that exists (the start of that step, x = 0.3, on the sheet at 0.5: E = 0.045),
+    said to be of the narrower sheet -- not that iterate carried to the full sheet
+    (E = 3e6, what was reported before)."""
+    ends = {0.25: (0.3, "Optimization terminated successfully"),
+            0.5: (2.0, "time limit reached: stopped after 1 iterations and 9 s"),
+            1.0: (0.2, "Optimization terminated successfully")}
+    w = solve_by_widening(_Model, _solve_on(ends), np.array([0.5]), np.array([1.0]))
+    sol = w.solution
+    assert sol.evaluation.total == pytest.approx(0.5 * 0.3**2)
+    assert sol.evaluation.min_upsilon > 0
+    assert w.stopped and w.model.scale == 0.5 and w.scales == (0.25, 0.5)
+    assert not sol.success
+    assert "not of the full sheet" in sol.message and "0.5 of the sheet's width" in sol.message
+    assert f"E = {0.5 * 0.3**2:.6g}" in sol.message
+
+
+def test_a_time_limited_iterate_that_is_a_fold_is_kept():
+    ends = {0.25: (0.3, "Optimization terminated successfully"),
+            0.5: (0.25, "time limit reached: stopped after 3 iterations and 9 s")}
+    w = solve_by_widening(_Model, _solve_on(ends), np.array([0.5]), np.array([1.0]))
+    assert w.solution.evaluation.total == pytest.approx(0.5 * 0.25**2)
+    assert "the last iterate" in w.solution.message and w.stopped
+
+
+def test_a_step_that_ends_past_its_edge_of_regression_is_not_widened_from():
+    """A solve that ends (not by the time limit) at a fold past its edge of
+    regression is no start for the next step: the step is retried narrower."""
+    ends = {0.25: (0.3, "Optimization terminated successfully"),
+            0.5: (2.0, "Iteration limit reached")}
+    w = solve_by_widening(_Model, _solve_on(ends), np.array([0.5]), np.array([1.0]))
+    assert w.scales == (0.25, 0.375, 0.75, 1.0)
+    assert w.solution.evaluation.total == pytest.approx(0.04)
+
+
+def _quarter_circle_model() -> EnergyModel:
+    def constant(v):
+        return lambda s: np.full(np.shape(s), float(v))
+    crease = FlatCrease.from_curvature(constant(1.0), constant(0.0), 0.0, np.pi / 2)
+    sheet = Sheet(crease, constant(0.9), constant(0.0), constant(0.9), constant(0.0))
+    return EnergyModel(sheet, degree=4, nodes=32, K=0.0, gamma0=1.0, crease_energy=False)
+
+
+def test_the_time_limit_is_checked_inside_an_iteration(monkeypatch):
+    """Issue 12: the limit was checked between SLSQP iterations only, so one long
+    iteration (a line search of slow evaluations) ran past it. With the limit spent
+    before SLSQP starts, no energy-and-gradient evaluation may follow."""
+    model = _quarter_circle_model()
+    gradients = []
+    evaluate = model.evaluate
+
+    def counting(tau, gamma, *, gradient=False):
+        gradients.append(gradient)
+        return evaluate(tau, gamma, gradient=gradient)
+
+    monkeypatch.setattr(model, "evaluate", counting)
+    tau, gamma = np.zeros(5), np.array([np.pi / 2, 0, 0, 0, 0])
+    sol = solve(model, mode="uniform", tau_coeffs=tau, gamma_coeffs=gamma, time_limit=1e-12)
+    assert not any(gradients), "an evaluation for SLSQP ran after the time limit"
+    assert sol.message.startswith("time limit reached") and not sol.success
+    np.testing.assert_array_equal(sol.tau_coeffs, tau)  # the start: no iterate yet
