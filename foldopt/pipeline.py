@@ -343,11 +343,17 @@ class _Solver:
         uniform = spec.fold.mode == "uniform"
         if spec.creases is None:
             basis = build_basis(spec, degree)
+            models: dict[float, EnergyModel] = {}
 
             def model_at(scale: float) -> EnergyModel:
-                return EnergyModel(scaled_sheet(sheet, scale), basis=basis,
-                                   nodes=spec.basis.nodes, K=spec.material.K,
-                                   gamma0=spec.material.gamma0, crease_energy=not uniform)
+                """The model of the sheet at ``scale`` of its width, built once (a drawn
+                crease's tables cost seconds, and a widening visits a scale again)."""
+                if scale not in models:
+                    models[scale] = EnergyModel(
+                        scaled_sheet(sheet, scale), basis=basis, nodes=spec.basis.nodes,
+                        K=spec.material.K, gamma0=spec.material.gamma0,
+                        crease_energy=not uniform)
+                return models[scale]
 
             return basis, model_at, sheet
         first = self.pattern(1.0)
