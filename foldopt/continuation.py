@@ -100,7 +100,8 @@ def _stopped(model: EnergyModel, scale: float, solution: Solution, start: Soluti
     rulings past their edge of regression and an energy that means nothing (issue 12).
     """
     fold = solution if _is_fold(solution) else start
-    which = "the last iterate" if fold is solution else "the start of that solve"
+    which = ("the last iterate" if fold is solution and solution.iterations else
+             "the start of that solve")
     reason = solution.message.split(";")[0]
     if scale < 1.0:
         message = (f"{reason}: the widening stopped at {scale:.3g} of the sheet's width; "
