@@ -14,9 +14,10 @@ it with one thing changed:
    (configs/shapes/bean_points.csv, r = 1 + 0.3 cos 2phi + 0.08 cos phi, and a
    milder r = 1 + 0.15 cos 2phi written by this script to a temporary file).
 
-Run:  python docs/closed_creases_study.py [--quick]   (writes docs/closed-creases/*.png
-and prints the tables as Markdown; --quick leaves out gamma0 = 3 pi/4, the ellipse and
-the beans, which take minutes each)
+Run:  python docs/closed_creases_study.py [--quick | --ellipse]   (writes
+docs/closed-creases/*.png and prints the tables as Markdown; --quick leaves out
+gamma0 = 3 pi/4, the ellipse and the beans, which take minutes each; --ellipse solves
+only the circle and the ellipse and draws shapes.png from them)
 """
 
 from __future__ import annotations
@@ -96,11 +97,35 @@ CIRCLE_TIME_LIMIT = 60.0
 DRAWN_TIME_LIMIT = 45.0
 
 
-def drawn(file: Path | str, width: float = 0.2, lobes: int = 2) -> dict:
+#: seconds the ellipse may take (the spec's default: it folds in about 3 minutes, most
+#: of them on the narrow bands the widening starts from)
+ELLIPSE_TIME_LIMIT = 600.0
+
+
+def drawn(file: Path | str, width: float = 0.2, lobes: int = 2,
+          time_limit: float = DRAWN_TIME_LIMIT) -> dict:
     m = circle(width=width, lobes=lobes)
     m["crease"] = {"curve": {"file": str(file)}, "closed": True}
-    m["solver"] = {"time_limit": DRAWN_TIME_LIMIT}
+    m["solver"] = {"time_limit": time_limit}
     return m
+
+
+def ellipse() -> tuple[str, dict]:
+    return "ellipse 1.5 x 1, w = 0.2", drawn("shapes/ellipse.svg", time_limit=ELLIPSE_TIME_LIMIT)
+
+
+def main_ellipse() -> None:
+    """``--ellipse``: the circle and the ellipse only (their table rows and shapes.png)."""
+    t0 = time.perf_counter()
+    label, m = ellipse()
+    base = solve("circle r = 1, w = 0.2", circle())
+    case = solve(label, m)
+    table("5. the circle and the ellipse (K = 100, gamma0 = pi/2, 2 lobes)", [base, case])
+    if case.result is None:
+        print(f"\n{case.label}: {case.error}")
+    print()
+    shapes_figure([base, case], [flat_of(base, circle()), flat_of(case, m)])
+    print(f"\ntotal: {time.perf_counter() - t0:.0f} s")
 
 
 # -- what a solve says about the shape ------------------------------------------------
@@ -333,10 +358,10 @@ def shapes_figure(cases: list[Case], flats: list[tuple[np.ndarray, np.ndarray]])
         ax2.axhline(0, color="0.6", lw=0.8)
         ax2.set_xlabel("s (arc length)")
         ax2.grid(alpha=0.3)
-    fig.suptitle("Other closed creases (band width as labelled, K = 100, gamma0 = pi/2, "
-                 "2 lobes): the flat crease coloured by kappa_g (top), the fold along s "
-                 "(bottom)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.suptitle("Closed creases (band width as labelled, K = 100, gamma0 = pi/2, 2 lobes):\n"
+                 "the flat crease coloured by kappa_g (top), the fold along s (bottom)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     return save(fig, "shapes.png")
 
 
@@ -387,7 +412,7 @@ def main(quick: bool = False) -> None:
     s_cases, flats, shapes = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         mild = mild_bean(Path(tmp) / "mild_bean.csv")
-        shapes = [("ellipse 1.5 x 1, w = 0.2", drawn("shapes/ellipse.svg")),
+        shapes = [ellipse(),
                   ("bean (bean_points.csv), w = 0.2", drawn("shapes/bean_points.csv")),
                   ("bean (bean_points.csv), w = 0.05",
                    drawn("shapes/bean_points.csv", width=0.05)),
@@ -435,4 +460,7 @@ def main(quick: bool = False) -> None:
 if __name__ == "__main__":
     import sys
 
-    main(quick="--quick" in sys.argv[1:])
+    if "--ellipse" in sys.argv[1:]:
+        main_ellipse()
+    else:
+        main(quick="--quick" in sys.argv[1:])

@@ -140,3 +140,26 @@ def test_the_time_limit_is_checked_inside_an_iteration(monkeypatch):
     assert not any(gradients), "an evaluation for SLSQP ran after the time limit"
     assert sol.message.startswith("time limit reached") and not sol.success
     np.testing.assert_array_equal(sol.tau_coeffs, tau)  # the start: no iterate yet
+
+
+def test_each_width_of_a_widening_is_built_once(monkeypatch):
+    """The annulus's start is infeasible on the full band, so the widening tries the
+    full width, solves at half of it and comes back to the full width: the full
+    width's energy model (seconds to build for a drawn crease) is built once."""
+    from pathlib import Path
+
+    import foldopt.pipeline as pipeline
+    from foldopt.spec import load_spec
+
+    widths = []
+
+    class Counting(pipeline.EnergyModel):
+        def __init__(self, sheet, **kw):
+            widths.append(float(sheet.width("left", np.array([0.0]))[0]))
+            super().__init__(sheet, **kw)
+
+    monkeypatch.setattr(pipeline, "EnergyModel", Counting)
+    spec = load_spec(Path(__file__).resolve().parents[1] / "configs" / "annulus_circle.yaml")
+    result = pipeline.run(spec)
+    assert "widening" in result.optimizer.message
+    assert len(widths) == len(set(widths)) >= 2, widths
