@@ -227,6 +227,11 @@ class FourierBasis(Basis):
             out.append(M)
         return tuple(out)
 
+    @property
+    def degree(self) -> int:
+        """The degree as the spec names it (``basis.degree``): the number of harmonics."""
+        return self.modes
+
     def attrs(self) -> dict[str, Any]:
         return {"kind": self.kind, "s0": float(self.s0), "s1": float(self.s1),
                 "modes": int(self.modes)}

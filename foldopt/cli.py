@@ -200,8 +200,8 @@ def print_summary(result, output: str, console: Console = out) -> None:
     if result.degree is not None:
         console.print(f"basis: {escape(result.degree.describe())}")
     else:
-        degree = result.basis.get("degree", result.basis.get("modes"))
-        console.print(f"basis: degree {degree} (fixed; --check-degree estimates its error)")
+        console.print(f"basis: degree {result.basis_degree} (fixed; --check-degree estimates "
+                      "its error)")
     console.print(f"optimizer: {status} ({escape(opt.message)}); {opt.iterations} iterations, "
                   f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "

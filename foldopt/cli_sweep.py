@@ -11,6 +11,7 @@ interrupted (Ctrl-C: 130, SIGTERM: 143) after writing every finished point.
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 from pathlib import Path
@@ -86,6 +87,10 @@ class _Display:
                 elif record.finished:
                     what = (f"{record.status}, E = {record.energy['total']:.8g}, "
                             f"reduction {100 * record.reduction:.2f} %")
+                    if math.isfinite(record.degree):
+                        what += f", degree {int(record.degree)}"
+                        if record.degree_converged == 0:
+                            what += " (not converged in degree)"
                 err.print(f"[{done + failed}/{self.total}] {record.point.stem}: {what} "
                           f"({record.start}; {record.seconds:.2f} s)", soft_wrap=True,
                           markup=False)
@@ -134,6 +139,9 @@ def _report(report, console: Console) -> None:
     if report.failed:
         parts.append(f"[bold red]{report.failed} failed[/]")
     console.print(", ".join(parts) + f" in {report.seconds:.1f} s on {escape(report.executor)}")
+    if unconverged := records.degree_unconverged():
+        console.print(f"[yellow]{unconverged} of the finished points did not converge in "
+                      "degree[/] (the degree_converged column; raise basis.max_degree)")
     console.print(f"summary: {report.out / sw.SWEEP_FILE}, {report.out / sw.SUMMARY_FILE}",
                   markup=False, soft_wrap=True)
 

@@ -372,6 +372,12 @@ class Result:
         return self.baseline.energy
 
     @property
+    def basis_degree(self) -> int:
+        """The degree of the basis as the spec names it (``basis.degree``; the
+        harmonics of a closed crease's Fourier basis)."""
+        return int(self.basis.get("degree", self.basis.get("modes", -1)))
+
+    @property
     def reduction(self) -> float:
         """``1 - total / baseline total`` (0 when the baseline energy is 0)."""
         base = self.baseline_energy.total
@@ -415,7 +421,7 @@ class Result:
             },
             "upsilon_exit_min": float(self.optimizer.constraint_margin),
             "basis": {"kind": self.basis.get("kind", "legendre"),
-                      "degree": int(self.basis.get("degree", self.basis.get("modes", -1))),
+                      "degree": self.basis_degree,
                       "closed": bool(self.closed)},
             **({"degree_study": self.degree.as_dict()} if self.degree is not None else {}),
             **({"curve": self.curve.summary()} if self.curve is not None else {}),

@@ -994,8 +994,9 @@ def _parse_basis(section: Mapping) -> BasisSpec:
     nodes = section.get("nodes")
     cap = section.get("max_degree")
     auto = degree is None or degree == "auto"
+    # two degrees at least: the estimate of the error compares the last two
     max_degree = (DEFAULT_MAX_DEGREE if cap is None
-                  else _integer(cap, "basis.max_degree", AUTO_DEGREES[0], MAX_DEGREE))
+                  else _integer(cap, "basis.max_degree", AUTO_DEGREES[1], MAX_DEGREE))
     if cap is not None and not auto:
         raise SpecError("basis.max_degree", "only with basis.degree: auto")
     if isinstance(degree, str) and degree != "auto":

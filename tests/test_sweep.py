@@ -632,7 +632,7 @@ def test_compact_resume_keep_and_changed_spec(spec_file, compact_cold, tmp_path)
 
 def test_summaries_hold_the_ruling_band_and_coefficients(serial_cold):
     data = sw.read_sweep(serial_cold / "sweep.h5")
-    assert data.version == (2, 0)
+    assert data.version == (2, 1)
     curves = data.beta_left.reshape(-1, data.t.size)
     np.testing.assert_array_equal(data.band["left"][0], curves.min(0))
     np.testing.assert_array_equal(data.band["left"][1], curves.max(0))
@@ -795,3 +795,129 @@ def test_zipped_sweep_runs_with_warm_starts(spec_file, tmp_path):
     assert res.exit_code == 0, res.output
     assert "warm from gamma0=1.0472_width=0.3" in res.output
     assert sw.read_sweep(out / "sweep.h5").arrays["status"].tolist() == [1, 1]
+
+
+# --------------------------------------------------------------------------- degree
+# (issue 19: every sweep record carries the basis degree and its truncation error)
+
+DEGREE_COLUMNS = ("degree", "degree_energy_error", "degree_energy_error_relative",
+                  "degree_gamma_error", "degree_beta_error", "degree_converged")
+
+
+def _csv_rows(folder: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(folder / "summary.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_degree_and_its_error_per_point(spec_file, tmp_path):
+    """With ``basis.degree: auto`` each row holds the degree and the estimate its result
+    file holds (read back through the result reader, not the sweep's records); a compact
+    sweep's rows are the same, and keep them when resumed from its journal; a fixed
+    degree has the degree and no estimate."""
+    grid = ["--set", "fold.mode=natural", "--set", "basis.degree=auto",
+            "--set", "basis.max_degree=8", "--grid", "sheet.width=0.3,0.5"]
+    rows = {}
+    for mode in ("full", "compact"):
+        out = tmp_path / mode
+        res = sweep(spec_file, *grid, "--jobs", "1", "--cold", "--out", out,
+                    *(["--compact"] * (mode == "compact")))
+        assert res.exit_code == 0, res.output
+        rows[mode] = _csv_rows(out)
+    for r in rows["full"]:
+        study = read_result(tmp_path / "full" / r["file"]).degree
+        assert study is not None and int(r["degree"]) == study.degree
+        assert float(r["degree_energy_error"]) == study.energy_error  # repr: exact
+        assert float(r["degree_energy_error_relative"]) == study.energy_error_relative
+        assert float(r["degree_gamma_error"]) == study.gamma_error
+        assert float(r["degree_beta_error"]) == study.beta_error
+        assert r["degree_converged"] == ("true" if study.converged else "false")
+    for a, b in zip(rows["compact"], rows["full"], strict=True):
+        assert [a[c] for c in DEGREE_COLUMNS] == [b[c] for c in DEGREE_COLUMNS]
+    data = sw.read_sweep(tmp_path / "compact" / "sweep.h5")
+    assert data.version == (2, 1)
+    assert data.arrays["degree"].tolist() == [float(r["degree"]) for r in rows["full"]]
+    # resumed from the journal: the same rows
+    res = sweep(spec_file, *grid, "--jobs", "1", "--cold", "--compact",
+                "--out", tmp_path / "compact")
+    assert res.exit_code == 0 and "2 kept from before" in res.output, res.output
+    assert _csv_rows(tmp_path / "compact") == rows["compact"]
+    # a fixed degree: the degree, and no estimate (empty cells, NaN in sweep.h5)
+    out = tmp_path / "fixed"
+    res = sweep(spec_file, "--grid", "sheet.width=0.3,0.5", "--jobs", "1", "--compact",
+                "--out", out)
+    assert res.exit_code == 0, res.output
+    for r in _csv_rows(out):
+        assert r["degree"] == "2" and all(r[c] == "" for c in DEGREE_COLUMNS[1:])
+    assert np.isnan(sw.read_sweep(out / "sweep.h5").arrays["degree_converged"]).all()
+
+
+def test_a_point_not_converged_in_degree_is_said(spec_file, tmp_path):
+    """A degree cap too low for the tolerance: the row says ``false``, the progress line
+    and the end of the sweep say it in words."""
+    out = tmp_path / "out"
+    res = sweep(spec_file, "--set", "fold.mode=natural", "--set", "basis.degree=auto",
+                "--set", "basis.max_degree=8", "--set", "solver.tolerance=1e-9",
+                "--grid", "sheet.width=0.5", "--jobs", "1", "--out", out)
+    assert res.exit_code == 0, res.output
+    (row,) = _csv_rows(out)
+    assert row["degree"] == "8" and row["degree_converged"] == "false"
+    text = " ".join(res.output.split())
+    assert "degree 8 (not converged in degree)" in text
+    assert "1 of the finished points did not converge in degree" in text
+    # a cap of one degree would give no estimate at all: refused
+    res = sweep(spec_file, "--set", "basis.degree=auto", "--set", "basis.max_degree=4",
+                "--grid", "sheet.width=0.5", "--out", tmp_path / "cap")
+    assert res.exit_code == 2 and "basis.max_degree: must be an integer >= 8" in res.output
+    assert not (tmp_path / "cap").exists()
+
+
+def test_journal_rows_without_degree_numbers_read_them_as_nan(tmp_path):
+    """A journal row written before the degree numbers (a shorter ``numbers`` blob)
+    resumes with NaN there, and a new row round-trips them."""
+    import sqlite3
+
+    from foldopt.sweep.journal import Journal
+    from foldopt.sweep.records import DEGREE_NUMBERS, ENERGY_PARTS, PointRow
+
+    row = PointRow(converged=True, message="", energy=dict.fromkeys(ENERGY_PARTS, 1.0),
+                   baseline=dict.fromkeys(ENERGY_PARTS, 2.0), reduction=0.5,
+                   gamma_min=1.0, gamma_max=1.5, upsilon_min=0.1, iterations=3,
+                   evaluations=4, solve_seconds=0.5, tau_coeffs=np.zeros(3),
+                   gamma_coeffs=np.ones(3), beta_left=np.ones(5), beta_right=np.ones(5),
+                   gamma_mean=1.2, tau_max_abs=0.3, tau_max_abs_s=0.4, degree=7.0,
+                   degree_energy_error=1e-5, degree_energy_error_relative=1e-6,
+                   degree_gamma_error=1e-4, degree_beta_error=2e-4, degree_converged=1.0)
+    journal = Journal(tmp_path)
+    journal.start("base", clear=True)
+    journal.add(0, "a", "spec", 1.0, row)
+    ((_, _, _, back),) = journal.rows()
+    assert [getattr(back, n) for n in DEGREE_NUMBERS] == [7.0, 1e-5, 1e-6, 1e-4, 2e-4, 1.0]
+    journal.close()
+    db = sqlite3.connect(tmp_path / "points.sqlite")
+    blob = db.execute("SELECT numbers FROM points").fetchone()[0]
+    db.execute("UPDATE points SET numbers = ?", (blob[: -8 * len(DEGREE_NUMBERS)],))
+    db.commit()
+    db.close()
+    journal = Journal(tmp_path)
+    ((_, _, _, old),) = journal.rows()
+    journal.close()
+    assert all(math.isnan(getattr(old, n)) for n in DEGREE_NUMBERS)
+    assert old.tau_max_abs_s == 0.4
+
+
+def test_format_2_0_sweep_files_still_read(serial_cold, tmp_path):
+    """A 2.0 summary (no degree datasets) reads, without degree arrays, and plots."""
+    import shutil
+
+    old = tmp_path / "sweep.h5"
+    shutil.copy(serial_cold / "sweep.h5", old)
+    with h5py.File(old, "r+") as f:
+        for name in DEGREE_COLUMNS:
+            del f[name]
+        f.attrs["format_version_minor"] = 0
+    data = sw.read_sweep(old)
+    assert data.version == (2, 0) and not set(DEGREE_COLUMNS) & set(data.arrays)
+    res = runner.invoke(app, ["plot-sweep", str(old), "--out", str(tmp_path / "fig")])
+    assert res.exit_code == 0, res.output

@@ -27,7 +27,7 @@ from foldopt.pattern_energy import PatternModel
 from foldopt.pipeline import planar_uniform, result_of, solve_spec
 from foldopt.result import Energy, fold_shape
 from foldopt.spec import Spec
-from foldopt.sweep.records import SHAPE_NUMBERS, PointRow, reduction
+from foldopt.sweep.records import SHAPE_NUMBERS, PointRow, degree_numbers, reduction
 
 
 def solve_row(spec: Spec, warm: Mapping[str, Sequence[float]] | None = None) -> PointRow:
@@ -62,4 +62,5 @@ def solve_row(spec: Spec, warm: Mapping[str, Sequence[float]] | None = None) -> 
         beta_left=np.asarray(per_side[0].side.beta, dtype=float),
         beta_right=np.asarray(per_side[1].side.beta, dtype=float),
         **{name: shape[name] for name in SHAPE_NUMBERS},
+        **degree_numbers(model.basis.degree, solved.study),
     )

@@ -25,16 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from foldopt.sweep.records import ENERGY_PARTS, SHAPE_NUMBERS, PointRow
+from foldopt.sweep.records import DEGREE_NUMBERS, ENERGY_PARTS, SHAPE_NUMBERS, PointRow
 
 JOURNAL_FILE = "points.sqlite"
 #: SQLite's own files next to the journal while it is open or after a crash
 JOURNAL_FILES = (JOURNAL_FILE, f"{JOURNAL_FILE}-wal", f"{JOURNAL_FILE}-journal")
 
-#: the scalars after the energies, in the ``numbers`` blob (the shape numbers last: a
-#: row written without them reads them as NaN)
+#: the scalars after the energies, in the ``numbers`` blob (the shape numbers, then the
+#: degree numbers, last: a row written without them reads them as NaN)
 _SCALARS = ("reduction", "gamma_min", "gamma_max", "upsilon_min", "solve_seconds",
-            *SHAPE_NUMBERS)
+            *SHAPE_NUMBERS, *DEGREE_NUMBERS)
 _ARRAYS = ("tau_coeffs", "gamma_coeffs", "beta_left", "beta_right")
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);

@@ -20,6 +20,7 @@ import numpy as np
 from foldopt.conventions import FREE_FIELDS
 
 if TYPE_CHECKING:
+    from foldopt.convergence import DegreeStudy
     from foldopt.result import Result
     from foldopt.sweep.plan import Point, SweepPlan
 
@@ -36,15 +37,33 @@ ENERGY_PARTS = ("bending_left", "bending_right", "crease", "total")
 #: The shape numbers of a point besides ``gamma_min`` / ``gamma_max``
 #: (:func:`foldopt.result.fold_shape`).
 SHAPE_NUMBERS = ("gamma_mean", "tau_max_abs", "tau_max_abs_s")
+#: The basis degree of a point and the estimate of its truncation error
+#: (:class:`foldopt.convergence.DegreeStudy`): the errors and ``degree_converged``
+#: (1 or 0) are NaN where the point has no estimate (a fixed degree).
+DEGREE_NUMBERS = ("degree", "degree_energy_error", "degree_energy_error_relative",
+                  "degree_gamma_error", "degree_beta_error", "degree_converged")
 
 #: The numbers :class:`Records` keeps per point, one column each.
 NUMBERS = (
     *(f"energy/{p}" for p in ENERGY_PARTS), *(f"baseline/{p}" for p in ENERGY_PARTS),
     "reduction", "gamma_min", "gamma_max", "upsilon_min", "beta_left_min", "beta_left_max",
     "beta_right_min", "beta_right_max", "solve_seconds", "seconds",
-    *SHAPE_NUMBERS,
+    *SHAPE_NUMBERS, *DEGREE_NUMBERS,
 )
 _COLUMN = {name: i for i, name in enumerate(NUMBERS)}
+
+
+def degree_numbers(degree: int, study: DegreeStudy | None) -> dict[str, float]:
+    """A point's :data:`DEGREE_NUMBERS`: its basis ``degree`` and, when it has a degree
+    ``study``, the study's error estimates and whether it converged."""
+    out = dict.fromkeys(DEGREE_NUMBERS, math.nan)
+    out["degree"] = float(degree)
+    if study is not None:
+        out.update(degree_energy_error=study.energy_error,
+                   degree_energy_error_relative=study.energy_error_relative,
+                   degree_gamma_error=study.gamma_error, degree_beta_error=study.beta_error,
+                   degree_converged=float(study.converged))
+    return out
 
 
 def reduction(energy: dict[str, float], baseline: dict[str, float]) -> float:
@@ -75,6 +94,12 @@ class PointRow:
     gamma_mean: float = math.nan
     tau_max_abs: float = math.nan
     tau_max_abs_s: float = math.nan
+    degree: float = math.nan
+    degree_energy_error: float = math.nan
+    degree_energy_error_relative: float = math.nan
+    degree_gamma_error: float = math.nan
+    degree_beta_error: float = math.nan
+    degree_converged: float = math.nan
 
     @property
     def outcome(self) -> str:
@@ -108,6 +133,7 @@ class PointRow:
             beta_left=np.asarray(sol.left.beta, dtype=float),
             beta_right=np.asarray(sol.right.beta, dtype=float),
             **{name: shape[name] for name in SHAPE_NUMBERS},
+            **degree_numbers(result.basis_degree, result.degree),
         )
 
     def numbers(self) -> np.ndarray:
@@ -118,7 +144,7 @@ class PointRow:
             out[_COLUMN[f"energy/{p}"]] = self.energy[p]
             out[_COLUMN[f"baseline/{p}"]] = self.baseline[p]
         for name in ("reduction", "gamma_min", "gamma_max", "upsilon_min", "solve_seconds",
-                     *SHAPE_NUMBERS):
+                     *SHAPE_NUMBERS, *DEGREE_NUMBERS):
             out[_COLUMN[name]] = getattr(self, name)
         for side in ("left", "right"):
             beta = getattr(self, f"beta_{side}")
@@ -170,6 +196,9 @@ class PointRecord:
     gamma_coeffs: np.ndarray | None = None
     gamma_mean: float = math.nan
     tau_max_abs: float = math.nan
+    degree: float = math.nan
+    #: 1 or 0: whether the degree study converged; NaN without one (a fixed degree)
+    degree_converged: float = math.nan
 
     @property
     def finished(self) -> bool:
@@ -233,6 +262,7 @@ class Records:
             iterations=int(self.counts[k, 0]), evaluations=int(self.counts[k, 1]),
             beta_left=left, beta_right=right, tau_coeffs=tau, gamma_coeffs=gamma,
             gamma_mean=values["gamma_mean"], tau_max_abs=values["tau_max_abs"],
+            degree=values["degree"], degree_converged=values["degree_converged"],
         )
 
     def __iter__(self):
@@ -252,6 +282,11 @@ class Records:
 
     def is_finished(self, k: int) -> bool:
         return int(self.status[k]) in (STATUS_CODES[DONE], STATUS_CODES[NOT_CONVERGED])
+
+    def degree_unconverged(self) -> int:
+        """How many finished points have a degree study that did not converge."""
+        return int(np.count_nonzero(self.finished_mask
+                                    & (self.numbers[:, _COLUMN["degree_converged"]] == 0)))
 
     def code(self, k: int) -> str:
         return _STATUS_NAME[int(self.status[k])]

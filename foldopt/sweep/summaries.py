@@ -3,7 +3,7 @@
 Both are written whole from :class:`~foldopt.sweep.records.Records`, atomically
 (the HDF5 file is built in memory: :func:`foldopt.store.atomic_hdf5`).
 
-``sweep.h5`` (format ``foldopt-sweep``, version 2.0; 1.x files still read):
+``sweep.h5`` (format ``foldopt-sweep``, version 2.1; 1.x and 2.0 files still read):
 root attributes ``format``, ``format_version``, ``format_version_minor``,
 ``foldopt_version``, ``created``, ``name``, ``sweep_yaml`` (the grid),
 ``spec_yaml`` (the base spec), ``zip``, ``compact``, ``points``, ``done``,
@@ -21,7 +21,11 @@ point's time in its worker), ``solve_seconds`` (the optimizer's),
 ``status`` (0 pending, 1 done, 2 not converged, 3 failed), ``outcome``
 (``folded``, ``flat``, ``not converged``; empty for a pending or failed
 point), ``gamma_mean``, ``tau_max_abs``, ``tau_max_abs_s`` (the shape,
-:func:`foldopt.result.fold_shape`), ``warm``,
+:func:`foldopt.result.fold_shape`), ``degree`` (the basis degree),
+``degree_energy_error``, ``degree_energy_error_relative``,
+``degree_gamma_error``, ``degree_beta_error`` (the estimate of its truncation
+error, :class:`foldopt.convergence.DegreeStudy`) and ``degree_converged`` (1 or
+0; these five NaN where the point has no estimate: a fixed degree), ``warm``,
 ``file``, ``start``, ``message``; ``/tau_coeffs``, ``/gamma_coeffs`` with a
 last dimension of coefficients (NaN-padded where the basis size varies);
 ``/t`` the normalized arc length ``(s - s0) / (s1 - s0)``;
@@ -51,6 +55,7 @@ import yaml
 from foldopt import __version__, h5format
 from foldopt.sweep.records import (
     _COLUMN,
+    DEGREE_NUMBERS,
     DONE,
     ENERGY_PARTS,
     FAILED,
@@ -72,7 +77,9 @@ CSV_COLUMNS = (
     "bending_right", "crease", "baseline_total", "reduction", "gamma_min", "gamma_max",
     "gamma_range", "gamma_mean", "tau_max_abs", "tau_max_abs_s", "beta_left_min",
     "beta_left_max", "beta_right_min", "beta_right_max", "upsilon_min",
-    "iterations", "evaluations", "seconds", "message",
+    "iterations", "evaluations", "seconds", "degree", "degree_energy_error",
+    "degree_energy_error_relative", "degree_gamma_error", "degree_beta_error",
+    "degree_converged", "message",
 )
 #: The CSV columns from :data:`~foldopt.sweep.records.NUMBERS`, after the axis values.
 _CSV_NUMBERS = ("energy/total", "energy/bending_left", "energy/bending_right",
@@ -85,6 +92,11 @@ def _num(x: float) -> str:
     return "" if not math.isfinite(x) else repr(float(x))
 
 
+def _flag(x: float) -> str:
+    """``true`` / ``false`` for 1 / 0, empty for NaN (no estimate)."""
+    return "" if not math.isfinite(x) else ("true" if x else "false")
+
+
 def write_summary_csv(path: Path, plan, records: Records) -> None:
     """One row per point, atomically."""
     from foldopt.store import atomic_path
@@ -95,6 +107,9 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
     cols = [_COLUMN[n] for n in _CSV_NUMBERS]
     after = [_COLUMN[n] for n in _CSV_AFTER_RANGE]
     lo, hi, sec = _COLUMN["gamma_min"], _COLUMN["gamma_max"], _COLUMN["seconds"]
+    degree = _COLUMN["degree"]
+    errors = [_COLUMN[n] for n in DEGREE_NUMBERS[1:-1]]
+    converged = _COLUMN["degree_converged"]
     columns = [[_num(x) for x in a.numbers] if a.numbers is not None else a.labels
                for a in plan.axes]
     outcomes = records.outcomes()
@@ -107,7 +122,8 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
             records.code(k), outcomes[k], records.start[k], *values, *(_num(row[c]) for c in cols),
             _num(row[hi] - row[lo]), *(_num(row[c]) for c in after),
             iterations if iterations >= 0 else "", evaluations if evaluations >= 0 else "",
-            _num(row[sec]), records.message[k],
+            _num(row[sec]), int(row[degree]) if math.isfinite(row[degree]) else "",
+            *(_num(row[c]) for c in errors), _flag(row[converged]), records.message[k],
         ])
     with atomic_path(path) as tmp:
         tmp.write_text(buf.getvalue(), encoding="utf-8")
@@ -199,7 +215,8 @@ def write_sweep_h5(path: Path, plan, records: Records) -> None:
             w.put(name, num[:, _COLUMN[name]])
         w.put("gamma_range", num[:, _COLUMN["gamma_max"]] - num[:, _COLUMN["gamma_min"]])
         for name in ("upsilon_min", "beta_left_min", "beta_left_max", "beta_right_min",
-                     "beta_right_max", "solve_seconds", "seconds", *SHAPE_NUMBERS):
+                     "beta_right_max", "solve_seconds", "seconds", *SHAPE_NUMBERS,
+                     *DEGREE_NUMBERS):
             w.put(name, num[:, _COLUMN[name]])
         w.put("iterations", records.counts[:, 0])
         w.put("evaluations", records.counts[:, 1])
@@ -307,7 +324,7 @@ def _read(f, path: Path) -> SweepData:
     for name in ("file", "message", "outcome"):  # result file, failure message, outcome
         if name in f:
             arrays[name] = f[name].asstr()[()]
-    for name in SHAPE_NUMBERS:
+    for name in (*SHAPE_NUMBERS, *DEGREE_NUMBERS):
         if name in f:
             arrays[name] = f[name][()]
     curves = {s: f[f"{s}/beta"][()] if f"{s}/beta" in f else None for s in ("left", "right")}
