@@ -106,10 +106,10 @@ def _shape_line(result, system=None) -> str:
 
 
 def crease_table(result) -> Table:
-    """One row per crease of a pattern: its arc-length range, closed or open, mountain or
-    valley, its fold angle (min / mean / max, unsigned), its largest torsion and its share
-    of the pattern's total energy (``CreaseResult.solution.energy``)."""
-    import numpy as np
+    """One row per crease of a pattern (:func:`foldopt.result.crease_rows`): its
+    arc-length range, closed or open, mountain or valley, its fold angle (min / mean /
+    max, unsigned), its largest torsion and its share of the pattern's total energy."""
+    from foldopt.result import crease_rows
 
     table = Table(show_header=True, header_style="bold", box=None, pad_edge=False,
                   title="creases", title_justify="left")
@@ -118,18 +118,12 @@ def crease_table(result) -> Table:
                           ("max (rad)", "right"), ("|tau| max", "right"),
                           ("E share", "right")):
         table.add_column(name, justify=justify, no_wrap=True)
-    total = result.energy.total
-    for c in result.creases:
-        f = c.solution.fields
-        sign = c.sign if c.sign else 1
-        gamma = sign * np.asarray(f.gamma, dtype=float)
-        s = np.asarray(f.s, dtype=float)
-        mean = float(np.sum(0.5 * (gamma[1:] + gamma[:-1]) * np.diff(s)) / (s[-1] - s[0]))
-        share = c.solution.energy.total / total if total else float("nan")
-        table.add_row(str(c.index), f"{s[0]:.4g}..{s[-1]:.4g}",
-                      "yes" if result.closed else "no", c.assignment,
-                      f"{gamma.min():.4g}", f"{mean:.4g}", f"{gamma.max():.4g}",
-                      f"{np.abs(f.tau).max():.3g}", f"{100 * share:.1f} %")
+    for r in crease_rows(result):
+        table.add_row(str(r["index"]), f"{r['s0']:.4g}..{r['s1']:.4g}",
+                      "yes" if r["closed"] else "no", r["assignment"],
+                      f"{r['gamma_min']:.4g}", f"{r['gamma_mean']:.4g}",
+                      f"{r['gamma_max']:.4g}", f"{r['tau_max_abs']:.3g}",
+                      f"{100 * r['share']:.1f} %")
     return table
 
 

@@ -23,7 +23,6 @@ one planar graph of the pattern.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import os
 import xml.etree.ElementTree as ET
@@ -42,9 +41,9 @@ from foldopt.export import (
     ruling_indices,
 )
 from foldopt.result import (
-    CreaseResult,
     Result,
     arrivals_on,
+    crease_view,
     pattern_creases,
     strips,
     valley_along,
@@ -52,11 +51,6 @@ from foldopt.result import (
 
 #: Mountain and valley colours (the usual origami ones: red mountain, blue valley).
 MV_COLORS = {"M": "#d00000", "V": "#0050d0"}
-
-
-def _crease_result(result: Result, crease: CreaseResult) -> Result:
-    return dataclasses.replace(result, solution=crease.solution, baseline=crease.baseline,
-                               creases=())
 
 
 def build_pattern_mesh(result: Result, *, rulings: int | None = None, segments: int = 8,
@@ -68,7 +62,7 @@ def build_pattern_mesh(result: Result, *, rulings: int | None = None, segments: 
     xyz, xy, faces, side, flat, strip = [], [], [], [], [], []
     offset = 0
     for st in strips(result, configuration):
-        mesh = build_mesh(_crease_result(result, cs[st.crease]), rulings=rulings,
+        mesh = build_mesh(crease_view(result, cs[st.crease]), rulings=rulings,
                           segments=segments, planar=planar and not result.closed,
                           configuration=configuration, sides=(st.side,))
         used = np.unique(mesh.faces)  # drop the other side's crease-only vertices
@@ -149,7 +143,7 @@ def pattern_fold_data(result: Result, *, rulings: int | None = 40) -> dict:
             b_xy, b_tag = cs[nxt].solution.fields.crease_xy, ("C", nxt)
         else:
             b_xy, b_tag = st.rulings.edge_xy, ("E", st.index)
-            mesh = build_mesh(_crease_result(result, cs[st.crease]), sides=(st.side,),
+            mesh = build_mesh(crease_view(result, cs[st.crease]), sides=(st.side,),
                               planar=not closed)  # a closed crease has no end pieces
             folded = mesh.fold(b_xy)
             for j in range(len(b_xy)):

@@ -7,6 +7,7 @@ All arrays of one result share the output grid ``fields.s`` along the crease.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 from dataclasses import dataclass, field
@@ -230,6 +231,36 @@ def pattern_creases(result: Result) -> tuple[CreaseResult, ...]:
     valley = bool(np.mean(valley_along(result.solution)) >= 0.5)
     return (CreaseResult(0, "V" if valley else "M", 1, 0.0, float(result.K), float(result.gamma0),
                          result.solution, result.baseline),)
+
+
+def crease_rows(result: Result) -> list[dict[str, Any]]:
+    """One row per crease of a pattern (``foldopt info`` and the report page): ``index``,
+    arc-length range ``s0``, ``s1``, ``closed``, ``assignment`` (M/V), the unsigned fold
+    angle's ``gamma_min``, ``gamma_mean`` (arc-length mean) and ``gamma_max``,
+    ``tau_max_abs`` and ``share``, its part of the pattern's total energy
+    (``CreaseResult.solution.energy``; NaN when the total is 0)."""
+    total = result.energy.total
+    rows = []
+    for c in pattern_creases(result):
+        f = c.solution.fields
+        gamma = (c.sign if c.sign else 1) * np.asarray(f.gamma, dtype=float)
+        s = np.asarray(f.s, dtype=float)
+        mean = float(np.sum(0.5 * (gamma[1:] + gamma[:-1]) * np.diff(s)) / (s[-1] - s[0]))
+        rows.append({
+            "index": c.index, "s0": float(s[0]), "s1": float(s[-1]),
+            "closed": bool(result.closed), "assignment": c.assignment,
+            "gamma_min": float(gamma.min()), "gamma_mean": mean,
+            "gamma_max": float(gamma.max()), "tau_max_abs": float(np.abs(f.tau).max()),
+            "share": c.solution.energy.total / total if total else float("nan"),
+        })
+    return rows
+
+
+def crease_view(result: Result, crease: CreaseResult) -> Result:
+    """``result`` seen as the single-crease result of ``crease`` (its fold, baseline,
+    ``K`` and ``gamma0``): what a figure, mesh or page of one crease takes."""
+    return dataclasses.replace(result, solution=crease.solution, baseline=crease.baseline,
+                               K=crease.K, gamma0=crease.gamma0, creases=())
 
 
 def strips(result: Result, configuration: str = "solution") -> tuple[Strip, ...]:

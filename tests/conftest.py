@@ -193,6 +193,30 @@ solver: {maxiter: 60}
 """
 
 
+#: Three parallel arcs, alternating (the shape of configs/curved_pleat.yaml, cheap).
+PLEAT = {
+    "name": "small_pleat",
+    "crease": {"kappa_g": 0.5, "s": [0, 2]},
+    "sheet": {"width": 0.3},
+    "creases": {"count": 3, "family": "parallel", "spacing": 0.3,
+                "assignment": ["M", "V", "M"]},
+    "material": {"K": 20, "gamma0": "pi/2"},
+    "fold": {"mode": "natural"},
+    "basis": {"degree": 2, "nodes": 16},
+    "solver": {"grid_points": 41},
+}
+
+
+@pytest.fixture(scope="session")
+def small_pleat_h5(tmp_path_factory):
+    """:data:`PLEAT` solved by foldopt.pipeline, written to HDF5."""
+    from foldopt.pipeline import run
+    from foldopt.spec import parse_spec
+    from foldopt.store import write_result
+
+    return write_result(run(parse_spec(PLEAT)), tmp_path_factory.mktemp("pleat") / "pleat.h5")
+
+
 @pytest.fixture(scope="session")
 def real_small_result_h5(tmp_path_factory):
     """A quarter circle solved by foldopt.pipeline (degree 3), written to HDF5."""

@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import cheap_spec
+from conftest import PLEAT, cheap_spec
 from typer.testing import CliRunner
 
 from foldopt import h5format
@@ -27,20 +27,6 @@ from foldopt.spec import parse_spec
 from foldopt.store import read_result, write_result
 
 DATA = Path(__file__).parent / "data"
-
-#: Three parallel arcs, alternating (the shape of configs/curved_pleat.yaml, cheap).
-PLEAT = {
-    "name": "small_pleat",
-    "crease": {"kappa_g": 0.5, "s": [0, 2]},
-    "sheet": {"width": 0.3},
-    "creases": {"count": 3, "family": "parallel", "spacing": 0.3,
-                "assignment": ["M", "V", "M"]},
-    "material": {"K": 20, "gamma0": "pi/2"},
-    "fold": {"mode": "natural"},
-    "basis": {"degree": 2, "nodes": 16},
-    "solver": {"grid_points": 41},
-}
-
 
 @pytest.fixture(scope="module")
 def pleat():

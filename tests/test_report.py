@@ -142,6 +142,52 @@ def test_scene_is_isometric_and_on_the_solved_surface(which, tilted_result, real
         np.testing.assert_allclose(d3, d2, atol=1e-9)
 
 
+def test_pattern_scene_has_every_strip_and_crease_and_covers_the_sheet(small_pleat_h5):
+    """Several creases: one surface per strip, one crease per crease with the ruling
+    families that start on it; the surfaces are isometric and on each crease's solved
+    surface, and with the planar pieces they tile the pattern's flat outline (its area
+    by the polygon formula)."""
+    from foldopt.export_pattern import pattern_outline
+    from foldopt.result import strips
+    from foldopt.store import read_result
+
+    r = read_result(small_pleat_h5)
+    scene = sc.scene_from_result(r, rows=50)
+    assert [s.label for s in scene.surfaces] == [f"strip {k}" for k in range(4)]
+    assert [c.label for c in scene.creases] == ["crease 0 (M)", "crease 1 (V)", "crease 2 (M)"]
+    assert [len(c.families) for c in scene.creases] == [2, 1, 1]
+    for surface, st in zip(scene.surfaces, strips(r), strict=True):
+        f = r.creases[st.crease].solution.fields
+        assert surface.crease == st.crease
+        i = surface.index
+        v = np.linalg.norm(surface.xy - f.crease_xy[i][:, None], axis=2)
+        expected = f.crease_xyz[i][:, None] + v[..., None] * st.rulings.ruling_xyz[i][:, None]
+        np.testing.assert_allclose(surface.xyz, expected, atol=1e-12)
+        np.testing.assert_allclose(v[:, -1], st.rulings.v_exit[i], atol=1e-12)
+    full = sc.scene_from_result(r)
+    covered = sum(_grid_area(s.xy) for s in full.surfaces)
+    covered += sum(_polygon_area(p.xy) for p in full.pieces)
+    (outline,) = pattern_outline(r)
+    assert covered == pytest.approx(_polygon_area(outline), rel=2e-3)
+
+
+def test_pattern_page_has_a_table_and_fields_per_crease(small_pleat_h5, tmp_path):
+    source = tmp_path / "pleat.h5"
+    shutil.copy(small_pleat_h5, source)
+    res = runner.invoke(app, ["report", str(source)])
+    assert res.exit_code == 0, res.output
+    html = source.with_suffix(".html").read_text()
+    for k in range(3):
+        assert f'id="fields-{k}"' in html and f'id="readout-{k}"' in html
+        assert f"Along crease {k} (" in html
+    assert 'id="fields"' not in html and "<h2>Creases</h2>" in html
+    assert "3 creases (M V M)" in html
+    data = json.loads(re.search(r'<script type="application/json" id="foldopt-data">(.*?)'
+                                r"</script>", html, re.S).group(1))
+    assert [link["label"] for link in data["links"]] == ["crease 0 (M)", "crease 1 (V)",
+                                                         "crease 2 (M)"]
+
+
 def test_color_range_is_robust_and_one_sided_when_it_can_be():
     def one(values):
         surface = sc.RuledSurface(label="left", crease=0, side=0, index=np.arange(1),

@@ -287,3 +287,65 @@ def test_the_page_of_a_closed_result_draws(browser, tmp_path):
         assert outlines == 2
     finally:
         page.close()
+
+
+# --- a pattern of several creases (issue 13: the page shows every crease and strip) ---
+
+
+@pytest.fixture(scope="module")
+def pattern_page(small_pleat_h5, tmp_path_factory) -> Path:
+    source = tmp_path_factory.mktemp("pattern-page") / "pleat.h5"
+    shutil.copy(small_pleat_h5, source)
+    res = runner.invoke(app, ["report", str(source)])
+    assert res.exit_code == 0, res.output
+    return source.with_suffix(".html")
+
+
+def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_page,
+                                                             small_pleat_h5):
+    """Every crease has its fields plot and readout; hovering crease 2's plot marks its
+    ruling in both views (crease 2's rulings as the result file has them), and crease 0's
+    marker stays empty."""
+    page, errors = browser.open(pattern_page, plots=5)  # 3-D, pattern, 3 x fields
+    assert not errors, errors
+    result = read_result(small_pleat_h5)
+    names = [t["name"] for t in page.evaluate(
+        "document.getElementById('folded').data.map(t => ({name: t.name}))")]
+    assert {"crease 0 (M)", "crease 1 (V)", "crease 2 (M)"} <= set(names)
+    assert names.count("rulings") == 4  # every strip's rulings, drawn ...
+    assert page.evaluate("document.getElementById('folded').data.filter(t => t.name === "
+                         "'rulings' && t.showlegend !== false).length") == 1  # ... named once
+    fields = page.locator("#fields-2")
+    fields.scroll_into_view_if_needed()
+    page.wait_for_timeout(200)
+    at = page.evaluate("""() => {
+      const gd = document.getElementById('fields-2');
+      const r = gd.querySelector('.draglayer .xy .nsewdrag').getBoundingClientRect();
+      const xa = gd._fullLayout.xaxis;
+      const s = xa.range[0] + 0.4 * (xa.range[1] - xa.range[0]);
+      return {x: r.left + xa.l2p(s), y: r.top + r.height / 2, s: s};
+    }""")
+    page.mouse.move(at["x"] - 30, at["y"])
+    page.mouse.move(at["x"], at["y"], steps=4)
+    page.wait_for_function("document.body.getAttribute('data-marked') !== null",
+                           timeout=10_000)
+    page.wait_for_timeout(500)
+    c, i = map(int, page.evaluate("document.body.getAttribute('data-marked')").split(":"))
+    crease = result.creases[2]
+    f = crease.solution.fields
+    assert c == 2 and abs(f.s[i] - at["s"]) <= 1.01 * (f.s[1] - f.s[0])
+    markers = page.evaluate("""() =>
+      document.getElementById('folded').data.filter(t => t.meta && t.meta.role === 'marker')
+        .map(t => [t.x || [], t.y || [], t.z || []])""")
+    assert len(markers) == 3 and len(markers[0][0]) == 0  # crease 0's marker: nothing
+    x3, y3, z3 = markers[2]
+    side = crease.solution.right  # crease 2's own rulings: the outer band
+    a3, b3 = f.crease_xyz[i], f.crease_xyz[i] + side.v_exit[i] * side.ruling_xyz[i]
+    got = np.array([x3[:2], y3[:2], z3[:2]]).T
+    np.testing.assert_allclose(got, [a3, b3], rtol=1e-4, atol=1e-5)
+    readout = page.locator("#readout-2").inner_text()
+    assert f"{f.s[i]:.4g}"[:4] in readout and "exits through" in readout
+    folded = page.locator("#folded")
+    folded.scroll_into_view_if_needed()
+    assert magenta_pixels(pixels(folded.screenshot())) > 30
+    page.close()

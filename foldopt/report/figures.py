@@ -179,14 +179,15 @@ def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = T
             x, y, z = _segments(fam.a_xyz, fam.b_xyz, index)
             traces.append(go.Scatter3d(
                 x=x, y=y, z=z, mode="lines", line=dict(color=RULING_COLOR, width=3),
-                name="rulings", legendgroup="rulings", showlegend=fam is crease.families[0],
+                name="rulings", legendgroup="rulings",
+                showlegend=c == 0 and fam is crease.families[0],
                 hoverinfo="skip",
             ))
         traces.append(go.Scatter3d(
             x=crease.xyz[:, 0], y=crease.xyz[:, 1], z=crease.xyz[:, 2], mode="lines",
             line=dict(color=CREASE_COLOR, width=9), name=crease.label,
             customdata=np.arange(n), meta={"role": "link", "crease": c} if link else None,
-            hovertemplate="crease, s = %{text}<extra></extra>",
+            hovertemplate=f"{crease.label}, s = %{{text}}<extra></extra>",
             text=[f"{s:.4g}" for s in crease.s],
         ))
     return traces

@@ -12,7 +12,7 @@ from foldopt.conventions import EXIT_CLASSES, SIDES
 from foldopt.report import figures as fg
 from foldopt.report.page import esc, figure_html, relative_link, render
 from foldopt.report.scene import COLOR_FIELDS, Scene, color_range, scene_from_result
-from foldopt.result import Result
+from foldopt.result import Configuration, Result, crease_rows, crease_view, pattern_creases
 
 #: Files beside a result that its page links to, when named after it
 #: (``<stem>.<ext>`` or ``<stem>_<figure>.<ext>``, as ``foldopt plot`` names them).
@@ -31,17 +31,17 @@ def _v0_values(inv_v0: np.ndarray) -> list:
     return ["∞" if x is None else x for x in v0]
 
 
-def link_data(result: Result, scene: Scene) -> dict:
-    """What the page script needs to mark ruling ``i``: its segments and a readout."""
-    sol = result.solution
-    f = sol.fields
+def _readout(config: Configuration) -> list[dict]:
+    """The readout of ruling ``i`` of one crease: ``s``, fold angle, torsion, and per
+    side its ruling angle, ``v0``, ruling energy, Upsilon at the exit and exit class."""
+    f = config.fields
     readout: list[dict] = [{"group": "", "items": [
         ("s", fg.compact(f.s)),
         ("fold angle γ (°)", fg.compact(np.degrees(f.gamma))),
         ("torsion τ", fg.compact(f.tau)),
     ]}]
     for name in SIDES:
-        side = sol.side(name)
+        side = config.side(name)
         readout.append({"group": f"{name}:", "items": [
             ("β (°)", fg.compact(np.degrees(side.beta))),
             ("v0", _v0_values(side.inv_v0)),
@@ -49,8 +49,14 @@ def link_data(result: Result, scene: Scene) -> dict:
             ("Υ at exit", fg.compact(side.upsilon_exit)),
             ("exits through", [EXIT_CLASSES.get(int(e), "?") for e in side.exit_through]),
         ]})
+    return readout
+
+
+def link_data(result: Result, scene: Scene) -> dict:
+    """What the page script needs to mark ruling ``i`` of crease ``c``: its segments and
+    a readout (one entry per crease of the scene)."""
     links = []
-    for crease in scene.creases:
+    for c, crease in zip(pattern_creases(result), scene.creases, strict=True):
         links.append({
             "label": crease.label,
             "s": fg.compact(crease.s),
@@ -58,7 +64,7 @@ def link_data(result: Result, scene: Scene) -> dict:
                           "a3": fg.compact(fam.a_xyz), "b3": fg.compact(fam.b_xyz),
                           "a2": fg.compact(fam.a_xy), "b2": fg.compact(fam.b_xy)}
                          for fam in crease.families],
-            "readout": readout,
+            "readout": _readout(c.solution),
         })
     return {"links": links}
 
@@ -71,23 +77,51 @@ def header_html(result: Result, source: Path) -> str:
     opt = result.optimizer
     chip = ('<span class="chip">converged</span>' if opt.success
             else '<span class="chip bad">NOT converged</span>')
-    g = np.concatenate([result.solution.fields.gamma])
+    rows = crease_rows(result)
+    g_lo, g_hi = min(r["gamma_min"] for r in rows), max(r["gamma_max"] for r in rows)
     cards = [
         ("total energy", _num(result.energy.total, 5)),
         ("planar-uniform", _num(result.baseline_energy.total, 5)),
         ("reduction", f"{100 * result.reduction:.2f} %"),
-        ("fold angle γ", f"{math.degrees(g.min()):.1f}° … {math.degrees(g.max()):.1f}°"),
+        ("fold angle γ", f"{math.degrees(g_lo):.1f}° … {math.degrees(g_hi):.1f}°"),
         ("smallest Υ at the exits", f"{opt.constraint_margin:.4g}"),
     ]
     cards_html = "".join(f'<div class="card"><div class="k">{esc(k)}</div>'
                          f'<div class="v">{esc(v)}</div></div>' for k, v in cards)
+    if result.creases:
+        cs = result.creases
+        Ks = sorted({c.K for c in cs})
+        g0s = sorted({c.gamma0 for c in cs})
+        material = (f"{len(cs)} creases ({' '.join(c.assignment for c in cs)}) · K = "
+                    f"{', '.join(f'{k:g}' for k in Ks)} · γ0 = "
+                    f"{', '.join(f'{g:.4g}' for g in g0s)} rad")
+    else:
+        material = (f"K = {result.K:g} · γ0 = {result.gamma0:.4g} rad "
+                    f"({math.degrees(result.gamma0):.1f}°) · "
+                    f"s from {result.s0:.4g} to {result.s1:.4g}")
     return (
         f"<h1>{esc(result.name)}</h1>"
-        f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · K = {result.K:g} · '
-        f"γ0 = {result.gamma0:.4g} rad ({math.degrees(result.gamma0):.1f}°) · "
-        f"s from {result.s0:.4g} to {result.s1:.4g} · {esc(source.name)}</div>"
+        f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · {esc(material)} · '
+        f"{esc(source.name)}</div>"
         f'<div class="cards">{cards_html}</div>'
     )
+
+
+def crease_table(result: Result) -> str:
+    """The creases of a pattern, one row each (:func:`foldopt.result.crease_rows`)."""
+    head = ("crease", "s", "M/V", "γ min (°)", "γ mean (°)", "γ max (°)", "|τ| max",
+            "energy share")
+    body = "".join(
+        f'<tr><td class="num">{r["index"]}</td><td>{r["s0"]:.4g} … {r["s1"]:.4g}</td>'
+        f'<td>{esc(r["assignment"])}</td>'
+        + "".join(f'<td class="num">{math.degrees(r[k]):.2f}</td>'
+                  for k in ("gamma_min", "gamma_mean", "gamma_max"))
+        + f'<td class="num">{r["tau_max_abs"]:.3g}</td>'
+        f'<td class="num">{100 * r["share"]:.1f} %</td></tr>'
+        for r in crease_rows(result))
+    num = ' class="num"'
+    cells = "".join(f"<th{num if i >= 3 else ''}>{esc(h)}</th>" for i, h in enumerate(head))
+    return f"<table><tr>{cells}</tr>{body}</table>"
 
 
 def energy_table(result: Result) -> str:
@@ -153,6 +187,34 @@ def files_html(source: Path, page: Path) -> str:
             "they are beside it.</p>")
 
 
+def _pattern_hint(result: Result) -> str:
+    if result.creases:
+        return "the creases (black, numbered in the legend), the rulings of every strip"
+    return "crease (black), rulings of each side"
+
+
+def _creases_html(result: Result) -> str:
+    return f"<h2>Creases</h2>{crease_table(result)}" if result.creases else ""
+
+
+def _along_html(result: Result) -> str:
+    """The fields along each crease, each with the readout of its marked ruling."""
+    hint = ("Hover the plots along the crease below (or the crease in either view) to mark "
+            "that ruling in magenta in the 3-D view and the pattern.")
+    if not result.creases:
+        fields = figure_html(fg.fields_figure(result), "fields")
+        return (f'<div class="readout" id="readout-0"><span>{hint}</span></div>'
+                f'<h2>Along the crease</h2><div class="panel">{fields}</div>')
+    parts = []
+    for c in result.creases:
+        fields = figure_html(fg.fields_figure(crease_view(result, c), crease=c.index),
+                             f"fields-{c.index}")
+        parts.append(f"<h2>Along crease {c.index} ({esc(c.assignment)})</h2>"
+                     f'<div class="readout" id="readout-{c.index}"><span>{hint}</span></div>'
+                     f'<div class="panel">{fields}</div>')
+    return "".join(parts)
+
+
 def page_for(result: Result, source: Path, out: Path) -> Callable[[str | None], str]:
     """Build the figures of ``result`` (read from ``source``); return the function that
     renders its page (to be written at ``out``)."""
@@ -162,24 +224,22 @@ def page_for(result: Result, source: Path, out: Path) -> Callable[[str | None], 
     ranges = {key: color_range(key, [scene]) for key in COLOR_FIELDS}
     folded = figure_html(fg.folded_figure(scene, baseline, ranges), "folded")
     pattern = figure_html(fg.pattern_figure(scene), "pattern")
-    fields = figure_html(fg.fields_figure(result), "fields")
     data = link_data(result, scene)
     header = header_html(result, source)
+    along = _along_html(result)
     body = f"""
 <h2>Folded sheet</h2>
 <div class="row">
  <div><p class="hint">Drag to turn, scroll to zoom, the house icon (top right) resets the view.
  The menu picks the colour; click <i>planar-uniform baseline</i> in the legend to show the
  fold it is compared with.</p><div class="panel">{folded}</div></div>
- <div><p class="hint">The flat pattern at true aspect ratio: crease (black), rulings of each side,
- planar pieces no ruling reaches (grey).</p><div class="panel">{pattern}</div></div>
+ <div><p class="hint">The flat pattern at true aspect ratio: {_pattern_hint(result)}, planar
+ pieces no ruling reaches (grey).</p><div class="panel">{pattern}</div></div>
 </div>
-<div class="readout" id="readout-0"><span>Hover the plots along the crease below (or the crease
- in either view) to mark that ruling in magenta in the 3-D view and the pattern.</span></div>
-<h2>Along the crease</h2>
-<div class="panel">{fields}</div>
+{along}
 <div class="cols">
- <div><h2>Energies</h2>{energy_table(result)}<h2>Optimizer</h2>{optimizer_table(result)}
+ <div>{_creases_html(result)}<h2>Energies</h2>{energy_table(result)}
+ <h2>Optimizer</h2>{optimizer_table(result)}
  <h2>Versions</h2>{versions_table(result)}<h2>Files</h2>{files_html(source, out)}</div>
  <div><h2>Spec</h2><pre>{esc(result.spec_yaml)}</pre></div>
 </div>

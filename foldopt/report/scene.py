@@ -30,7 +30,7 @@ import numpy as np
 
 from foldopt.conventions import SIDES
 from foldopt.export import build_mesh, ruling_indices, sheet_loops
-from foldopt.result import Configuration, Result
+from foldopt.result import Configuration, Result, pattern_creases, strips
 
 #: The colour fields a surface carries: key -> (title, kind). ``kind`` picks the
 #: colour scale: "signed" (diverging, symmetric about 0), "positive" (from 0),
@@ -136,11 +136,18 @@ def surface_values(config: Configuration, side_name: str, index: np.ndarray,
 
 
 def _flat_pieces(result: Result, which: str) -> list[FlatPiece]:
-    """The planar end pieces of :func:`foldopt.export.build_mesh`, as fan polygons (a
-    closed crease has no ends, so none)."""
+    """The planar end pieces of :func:`foldopt.export.build_mesh` (of every strip:
+    :func:`foldopt.export_pattern.build_pattern_mesh`), as fan polygons (a closed crease
+    has no ends, so none)."""
     if result.closed:
         return []
-    mesh = build_mesh(result, rulings=2, segments=1, planar=True, configuration=which)
+    if result.creases:
+        from foldopt.export_pattern import build_pattern_mesh
+
+        mesh = build_pattern_mesh(result, rulings=2, segments=1, planar=True,
+                                  configuration=which)
+    else:
+        mesh = build_mesh(result, rulings=2, segments=1, planar=True, configuration=which)
     faces, sides = mesh.faces[mesh.planar], mesh.side[mesh.planar]
     pieces = []
     apex = faces.min(axis=1)  # every fan triangle is (apex, apex + j, apex + j + 1)
@@ -154,35 +161,49 @@ def _flat_pieces(result: Result, which: str) -> list[FlatPiece]:
 
 def scene_from_result(result: Result, which: str = "solution", *,
                       rows: int | None = None, segments: int = SEGMENTS) -> Scene:
-    """The scene of ``result.solution`` (or ``which="baseline"``).
+    """The scene of ``result.solution`` (or ``which="baseline"``): one surface per strip
+    of the sheet (:func:`foldopt.result.strips`; a single crease: its left and right
+    side), one crease per crease of the pattern, each with the ruling families that
+    start on it.
 
-    ``rows`` rulings per side make the surface grid (default: every grid point);
-    the crease and its ruling families are always sampled at every grid point.
+    ``rows`` rulings per strip make the surface grid (default: every grid point);
+    the creases and their ruling families are always sampled at every grid point.
     """
-    config: Configuration = getattr(result, which)
-    f = config.fields
-    n = len(f.s)
-    index = ruling_indices(n, rows)
+    cs = pattern_creases(result)
+    single = not result.creases
     t = np.linspace(0.0, 1.0, segments + 1)
-    surfaces, families = [], []
-    for k, name in enumerate(SIDES):
-        side = config.side(name)
+    surfaces: list[RuledSurface] = []
+    families: list[list[RulingFamily]] = [[] for _ in cs]
+    for st in strips(result, which):
+        config: Configuration = getattr(cs[st.crease], which)
+        f, side, k = config.fields, st.rulings, SIDES.index(st.side)
+        index = ruling_indices(len(f.s), rows)
         v = side.v_exit[index][:, None, None] * t[None, :, None]
+        label = st.side if single else f"strip {st.index}"
         surfaces.append(RuledSurface(
-            label=name, crease=0, side=k, index=index,
+            label=label, crease=st.crease, side=k, index=index,
             xyz=f.crease_xyz[index][:, None, :] + v * side.ruling_xyz[index][:, None, :],
             xy=f.crease_xy[index][:, None, :] + v * side.ruling_xy[index][:, None, :],
-            values=surface_values(config, name, index, t),
+            values=surface_values(config, st.side, index, t),
         ))
-        families.append(RulingFamily(
-            label=name, side=k,
+        families[st.crease].append(RulingFamily(
+            label=label, side=k,
             a_xyz=f.crease_xyz, b_xyz=f.crease_xyz + side.v_exit[:, None] * side.ruling_xyz,
             a_xy=f.crease_xy, b_xy=f.crease_xy + side.v_exit[:, None] * side.ruling_xy,
         ))
-    crease = Crease(label="crease", s=f.s, xyz=f.crease_xyz, xy=f.crease_xy,
-                    families=tuple(families))
+    creases = []
+    for c, fam in zip(cs, families, strict=True):
+        f = getattr(c, which).fields
+        creases.append(Crease(label="crease" if single else f"crease {c.index} ({c.assignment})",
+                              s=f.s, xyz=f.crease_xyz, xy=f.crease_xy, families=tuple(fam)))
+    if single:
+        outlines = sheet_loops(getattr(result, which), closed=result.closed)
+    else:
+        from foldopt.export_pattern import pattern_outline
+
+        outlines = pattern_outline(result)
     return Scene(surfaces=tuple(surfaces), pieces=tuple(_flat_pieces(result, which)),
-                 creases=(crease,), outlines_xy=tuple(sheet_loops(config, closed=result.closed)))
+                 creases=tuple(creases), outlines_xy=tuple(outlines))
 
 
 def color_range(field: str, scenes: Sequence[Scene], *, percentile: float = 99.0
