@@ -94,14 +94,16 @@ def _outcome_line(result) -> str:
 def _shape_line(result, system=None) -> str:
     """The fold's shape in numbers: fold angle, torsion, planar deviation (lengths in the
     spec's unit when it has units)."""
-    shape = result.solution.shape()
+    shape = result.shape()
     scale, unit = (system.length(1.0), f" {system.length_unit}") if system is not None \
         else (1.0, "")
     per = f" 1/{system.length_unit}" if system is not None else ""
     return (f"shape: fold angle gamma min {shape['gamma_min']:.4g} / mean "
             f"{shape['gamma_mean']:.4g} / max {shape['gamma_max']:.4g} rad; largest torsion "
             f"|tau| {shape['tau_max_abs'] / scale:.3g}{per} at s = "
-            f"{shape['tau_max_abs_s'] * scale:.4g}{unit}; crease at most "
+            f"{shape['tau_max_abs_s'] * scale:.4g}{unit}"
+            + (f" of crease {int(shape['tau_max_abs_crease'])}" if result.creases else "")
+            + f"; {'every crease' if result.creases else 'crease'} at most "
             f"{shape['planar_deviation_max'] * scale:.3g}{unit} from its best-fit plane")
 
 

@@ -151,12 +151,13 @@ class Configuration:
 
     @property
     def folded(self) -> np.ndarray:
-        """Per grid point, whether the sheet is folded there: ``gamma > FLAT_GAMMA``.
+        """Per grid point, whether the sheet is folded there: ``|gamma| > FLAT_GAMMA``
+        (a valley crease of a pattern folds the other way: its ``gamma`` is negative).
 
         Where the fold angle sits at the optimizer's lower bound the sheet is unfolded
         (``gamma = 0`` is the flat sheet: ``kappa_n = 0``) and it has no rulings.
         """
-        return np.asarray(self.fields.gamma, dtype=float) > FLAT_GAMMA
+        return np.abs(np.asarray(self.fields.gamma, dtype=float)) > FLAT_GAMMA
 
     @property
     def flat(self) -> bool:
@@ -200,6 +201,35 @@ class CreaseResult:
     gamma0: float
     solution: Configuration
     baseline: Configuration
+
+    def shape(self) -> dict[str, float]:
+        """:meth:`Configuration.shape` of the crease's fold, with the fold angle unsigned
+        (``sign * gamma``: positive for mountain and valley alike)."""
+        f = self.solution.fields
+        sign = self.sign if self.sign else 1
+        return {**fold_shape(f.s, sign * np.asarray(f.gamma, dtype=float), f.tau),
+                "planar_deviation_max": float(self.solution.planar_deviation().max())}
+
+
+def pattern_shape(creases: tuple[CreaseResult, ...]) -> dict[str, float]:
+    """The shape numbers of a pattern, over every crease (:meth:`CreaseResult.shape`):
+    the smallest and largest fold angle, its arc-length mean over all the creases'
+    length, the largest torsion, where it is (``tau_max_abs_s``) and on which crease
+    (``tau_max_abs_crease``), and the largest planar deviation of any crease."""
+    shapes = [c.shape() for c in creases]
+    lengths = [float(c.solution.fields.s[-1] - c.solution.fields.s[0]) for c in creases]
+    k = int(np.argmax([sh["tau_max_abs"] for sh in shapes]))
+    return {
+        "gamma_min": min(sh["gamma_min"] for sh in shapes),
+        "gamma_mean": float(sum(sh["gamma_mean"] * n for sh, n in zip(shapes, lengths,
+                                                                        strict=True))
+                            / sum(lengths)),
+        "gamma_max": max(sh["gamma_max"] for sh in shapes),
+        "tau_max_abs": shapes[k]["tau_max_abs"],
+        "tau_max_abs_s": shapes[k]["tau_max_abs_s"],
+        "tau_max_abs_crease": float(creases[k].index),
+        "planar_deviation_max": max(sh["planar_deviation_max"] for sh in shapes),
+    }
 
 
 @dataclass(frozen=True)
@@ -425,12 +455,25 @@ class Result:
         so there is no fold and no ruling field) or ``"not converged"``."""
         if not self.converged:
             return NOT_CONVERGED
-        return FLAT if self.solution.flat else FOLDED
+        flat = (all(c.solution.flat for c in self.creases) if self.creases
+                else self.solution.flat)
+        return FLAT if flat else FOLDED
+
+    def shape(self) -> dict[str, float]:
+        """The shape numbers (``/shape``, the summary's ``shape``): the solution's
+        (:meth:`Configuration.shape`) or, with several creases, the whole pattern's
+        (:func:`pattern_shape`, which adds ``tau_max_abs_crease``)."""
+        if self.creases:
+            return pattern_shape(self.creases)
+        shape = self.solution.shape()
+        return {**{k: v for k, v in shape.items() if k != "planar_deviation_max"},
+                "tau_max_abs_crease": 0.0,
+                "planar_deviation_max": shape["planar_deviation_max"]}
 
     def shape_summary(self) -> dict[str, float | str]:
-        """:attr:`status` and :meth:`Configuration.shape` of the solution in one flat
-        mapping (what a sweep records per point)."""
-        return {"status": self.status, **self.solution.shape()}
+        """:attr:`status` and :meth:`shape` in one flat mapping (what a sweep records
+        per point)."""
+        return {"status": self.status, **self.shape()}
 
     def summary(self, output: str = "") -> dict:
         """The contract's JSON summary."""
@@ -439,7 +482,7 @@ class Result:
             "output": output,
             "mode": self.mode,
             "status": self.status,
-            "shape": self.solution.shape(),
+            "shape": self.shape(),
             "energy": self.energy.as_dict(),
             "baseline": {"energy": self.baseline_energy.as_dict()},
             "reduction": self.reduction,

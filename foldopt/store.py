@@ -24,7 +24,10 @@ Layout (``docs/contract.md``; the names are part of foldopt's contract):
   attributes, and its fold laid out like the top level, with its ``baseline``);
   ``/strips/<k>`` every strip's rulings, exits and arrivals at the next crease.
   With several creases ``/energy`` and ``/baseline/energy`` are the pattern's; the
-  other top-level names are crease 0's. Format 1.x files still read.
+  other top-level names are crease 0's. Format 2.1: with several creases
+  ``/shape`` and ``status`` are the whole pattern's (:meth:`Result.shape`, with
+  ``tau_max_abs_crease``), and ``/creases/<k>/shape`` each crease's (its fold angle
+  unsigned). Format 1.x files still read.
 - a drawn crease (format 1.6): the ``/curve`` group, its attributes the source
   (``file``, ``source``, ``element``, ``unit``, ``smoothing``) and the fit
   (``fit_*``: :meth:`foldopt.curve_fit.FittedCurve.summary`), its dataset ``points``
@@ -122,6 +125,9 @@ def _write_crease(group: h5py.Group, crease: CreaseResult, closed: bool) -> None
                         "s0": float(s[0]), "s1": float(s[-1]), "closed": bool(closed)})
     _write_configuration(group, crease.solution)
     _write_configuration(group.create_group("baseline"), crease.baseline)
+    shape = group.create_group("shape")  # derived (format 2.1), as the top-level /shape
+    for key, value in crease.shape().items():
+        shape.attrs[key] = value
 
 
 def _write_strips(parent: h5py.Group, result: Result) -> None:
@@ -289,7 +295,7 @@ def write_result(result: Result, path: str | os.PathLike) -> Path:
         # derived, for readers without foldopt (read_result recomputes them from the data)
         f.attrs["status"] = result.status
         shape = f.create_group("shape")
-        for key, value in result.solution.shape().items():
+        for key, value in result.shape().items():
             shape.attrs[key] = value
         f.attrs["complete"] = True
     return path

@@ -49,7 +49,7 @@ def single():
 def test_pattern_file_is_format_2_with_a_group_per_crease_and_strip(pleat, pleat_h5):
     with h5py.File(pleat_h5, "r") as f:
         assert (int(f.attrs["format_version"]), int(f.attrs["format_version_minor"])) \
-            == h5format.RESULT.version == (2, 0)
+            == h5format.RESULT.version == (2, 1)
         assert int(f.attrs["crease_count"]) == 3
         assert sorted(f["creases"]) == ["0", "1", "2"]
         assert sorted(f["strips"]) == ["0", "1", "2", "3"]
@@ -79,6 +79,48 @@ def test_pattern_file_reads_back(pleat, pleat_h5):
         np.testing.assert_array_equal(a.solution.fields.gamma, b.solution.fields.gamma)
         np.testing.assert_array_equal(a.solution.right.exit_xyz, b.solution.right.exit_xyz)
     np.testing.assert_array_equal(back.solution.fields.tau, pleat.solution.fields.tau)
+
+
+def test_pattern_status_and_shape_are_the_whole_patterns(pleat, pleat_h5):
+    """Format 2.1: the shape numbers over every crease, against the arrays directly
+    (unsigned fold angle, its mean by the trapezoid rule over all the creases' length);
+    a valley crease is folded; the file holds the pattern's and each crease's numbers;
+    the pattern is flat only when every crease is."""
+    import dataclasses
+
+    shape = pleat.shape()
+    gammas = [np.abs(c.solution.fields.gamma) for c in pleat.creases]
+    ss = [c.solution.fields.s for c in pleat.creases]
+    taus = [np.abs(c.solution.fields.tau) for c in pleat.creases]
+    assert shape["gamma_min"] == min(g.min() for g in gammas)
+    assert shape["gamma_max"] == max(g.max() for g in gammas)
+    mean = sum(np.trapezoid(g, s) for g, s in zip(gammas, ss, strict=True)) / sum(
+        s[-1] - s[0] for s in ss)
+    assert shape["gamma_mean"] == pytest.approx(mean, rel=1e-12)
+    k = int(np.argmax([t.max() for t in taus]))
+    assert shape["tau_max_abs"] == taus[k].max() and shape["tau_max_abs_crease"] == k
+    assert shape["tau_max_abs_s"] == ss[k][np.argmax(taus[k])]
+    valley = pleat.creases[1]
+    assert valley.assignment == "V" and (valley.solution.fields.gamma < 0).all()
+    assert valley.solution.folded.all() and not valley.solution.flat
+    assert pleat.status == "folded"
+    with h5py.File(pleat_h5, "r") as f:
+        assert dict(f["shape"].attrs) == pytest.approx(shape)
+        assert f.attrs["status"] == "folded"
+        for c in pleat.creases:
+            got = dict(f[f"creases/{c.index}/shape"].attrs)
+            assert got["gamma_min"] == pytest.approx(np.abs(c.solution.fields.gamma).min())
+    assert read_result(pleat_h5).shape() == pytest.approx(shape)
+
+    def flattened(c):
+        f = dataclasses.replace(c.solution.fields, gamma=np.zeros_like(c.solution.fields.gamma))
+        return dataclasses.replace(c, solution=dataclasses.replace(c.solution, fields=f))
+
+    one_flat = dataclasses.replace(pleat, creases=(flattened(pleat.creases[0]),
+                                                   *pleat.creases[1:]))
+    assert one_flat.status == "folded"  # crease 0 flat, the others folded
+    all_flat = dataclasses.replace(pleat, creases=tuple(map(flattened, pleat.creases)))
+    assert all_flat.status == "flat"
 
 
 def test_single_crease_file_has_its_crease_as_creases_0(single, tmp_path):

@@ -96,13 +96,16 @@ def test_status_and_shape_in_file_and_json(flat_result, tmp_path):
         assert f.attrs["status"] == FLAT
         assert f["shape"].attrs["gamma_max"] == pytest.approx(flat_result.solution.shape()[
             "gamma_max"])
-        assert set(f["shape"].attrs) == set(flat_result.solution.shape())
+        assert set(f["shape"].attrs) == set(flat_result.solution.shape()) | {
+            "tau_max_abs_crease"}  # format 2.1: which crease (0: the only one)
+        assert f["shape"].attrs["tau_max_abs_crease"] == 0
     back = read_result(path)
     assert back.status == FLAT and "status" not in back.metadata
     summary = back.summary(str(path))
     assert summary["status"] == FLAT
     assert set(summary["shape"]) == {"gamma_min", "gamma_mean", "gamma_max", "tau_max_abs",
-                                     "tau_max_abs_s", "planar_deviation_max"}
+                                     "tau_max_abs_s", "tau_max_abs_crease",
+                                     "planar_deviation_max"}
     assert back.shape_summary() == {"status": FLAT, **summary["shape"]}
     json.dumps(summary)
 

@@ -116,14 +116,13 @@ class PointRow:
     @classmethod
     def from_result(cls, result: Result) -> PointRow:
         sol = result.solution
-        gamma = np.asarray(sol.fields.gamma, dtype=float)
-        shape = sol.shape()
+        shape = result.shape()
         return cls(
             converged=result.converged,
             message="" if result.converged else result.optimizer.message,
             energy=result.energy.as_dict(), baseline=result.baseline_energy.as_dict(),
-            reduction=result.reduction, gamma_min=float(gamma.min()),
-            gamma_max=float(gamma.max()),
+            reduction=result.reduction, gamma_min=shape["gamma_min"],
+            gamma_max=shape["gamma_max"],
             upsilon_min=float(result.optimizer.constraint_margin),
             iterations=int(result.optimizer.iterations),
             evaluations=int(result.optimizer.evaluations),
