@@ -7,7 +7,8 @@ Each row is the wall time of the whole command (a fresh process: imports,
 reading, drawing, writing PNGs at the default 150 dpi), median of the
 repeats, run one after the other in the same session so the rows compare.
 ``--each`` rows draw every run's own figures too (what overlays drew before
-they drew only the comparisons).
+they drew only the comparisons). ``--jobs 1`` draws every figure in one process;
+the other rows draw them side by side on every core (the default).
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def main() -> None:
             path = runs / f"K{K}.h5"
             foldopt("solve", str(SPEC), "--set", f"material.K={K}", "-o", str(path), "-q")
             files.append(str(path))
-        cases = [("1 result", files[:1], []), ("2 results (overlays)", files[:2], []),
+        cases = [("1 result, --jobs 1", files[:1], ["--jobs", "1"]),
+                 ("1 result", files[:1], []), ("2 results (overlays)", files[:2], []),
                  ("3 results (overlays)", files, []),
                  ("2 results --each", files[:2], ["--each"]),
                  ("3 results --each", files, ["--each"])]

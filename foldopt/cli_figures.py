@@ -43,6 +43,12 @@ def plot(
         typer.Option("--each", help="With several results, also draw each one's own figures "
                      "(by default only the overlays)."),
     ] = False,
+    jobs: Annotated[
+        int | None,
+        typer.Option("--jobs", "-j", min=1, max=256,
+                     help="Processes drawing figures side by side (default: every core; "
+                          "1 on systems without fork)."),
+    ] = None,
 ) -> None:
     """Draw the figures of one result, the overlays of several (labelled by what differs,
     named after the inputs), or a sweep.h5's figures."""
@@ -65,7 +71,7 @@ def plot(
 
     try:
         written = plot_files(results, out_dir=out, fmt=fmt, dpi=dpi, figures=figures or None,
-                             each=each)
+                             each=each, processes=jobs)
     except ResultFileError as exc:
         raise fail(str(exc)) from None
     except ValueError as exc:

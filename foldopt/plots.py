@@ -974,6 +974,60 @@ def _save(fig: Figure, path: Path, fmt: str, dpi: int) -> Path:
     return path
 
 
+#: How long each figure takes to draw, relative (measured: ``benchmarks/bench_plot.py``):
+#: the parallel drawing starts the longest first, so the processes end together.
+_COST = {"summary": 6, "regression": 5, "rulings": 4, "fields": 2.5, "pattern": 2.5,
+         "creases": 2, "deviation": 1.5, "folded": 1.5}
+
+#: The figures to draw, for the worker processes (they inherit it: ``fork``).
+_JOBS: list[tuple] = []
+
+
+def _draw(k: int) -> Path:
+    draw, args, path, fmt, dpi = _JOBS[k]
+    return _save(draw(*args), path, fmt, dpi)
+
+
+def plot_jobs(count: int) -> int:
+    """The processes that draw ``count`` figures: every core this process may use (at
+    most one per figure), where processes can start by ``fork`` (Linux); else 1."""
+    import multiprocessing
+    import sys
+
+    if count < 2 or sys.platform != "linux" or \
+            "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, count))
+
+
+def _draw_all(jobs: list[tuple], fmt: str, dpi: int, processes: int | None) -> list[Path]:
+    """Draw and write every ``(name, draw, args, path)`` of ``jobs`` (in ``processes``
+    processes; None: :func:`plot_jobs`); the paths in the order of ``jobs``."""
+    global _JOBS
+    processes = plot_jobs(len(jobs)) if processes is None else min(processes, len(jobs))
+    if processes <= 1:
+        return [_save(draw(*args), path, fmt, dpi) for _, draw, args, path in jobs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 3))
+    _JOBS = [(jobs[k][1], jobs[k][2], jobs[k][3], fmt, dpi) for k in order]
+    try:
+        with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork")
+                                 ) as pool:
+            done = list(pool.map(_draw, range(len(order))))
+    finally:
+        _JOBS = []
+    out: list[Path] = [Path()] * len(jobs)
+    for k, path in zip(order, done, strict=True):
+        out[k] = path
+    return out
+
+
 def _selected(figures: Sequence[str] | None, known: dict) -> list[str]:
     if figures is None:
         return list(known)
@@ -1006,9 +1060,11 @@ def plot_results(
     dpi: int = 150,
     figures: Sequence[str] | None = None,
     each: bool = False,
+    processes: int | None = None,
 ) -> list[Path]:
     """Write the figures of one result (``<stem>_<figure>.<fmt>``) or the overlays of
-    several (``<overlay_stem(stems)>_<figure>.<fmt>``, labelled by :func:`run_labels`).
+    several (``<overlay_stem(stems)>_<figure>.<fmt>``, labelled by :func:`run_labels`),
+    drawn side by side in ``processes`` processes (None: :func:`plot_jobs`).
 
     ``figures`` selects by name (:data:`FIGURES`; default all). With several results
     only the overlays (:data:`COMPARE_FIGURES`) are drawn, plus each result's own
@@ -1029,26 +1085,23 @@ def plot_results(
         results = physical
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    jobs: list[tuple] = []  # (figure name, function, its arguments, path)
     for r, stem in zip(results, stems, strict=True):
         if r.creases:  # several creases: their own figures (foldopt.plots_pattern)
             from foldopt.plots_pattern import PATTERN
 
             chosen = [n for n in PATTERN if (figures is None and (single or len(results) == 1))
                       or (figures is not None and n in figures)]
-            for name in chosen:
-                written.append(_save(PATTERN[name](r), out / f"{stem}_{name}.{fmt}", fmt,
-                                     dpi))
+            jobs += [(name, PATTERN[name], (r,), out / f"{stem}_{name}.{fmt}")
+                     for name in chosen]
             continue
-        for name in single:
-            written.append(_save(SINGLE[name](r), out / f"{stem}_{name}.{fmt}", fmt, dpi))
+        jobs += [(name, SINGLE[name], (r,), out / f"{stem}_{name}.{fmt}") for name in single]
     if compare:
         labels = run_labels(results, stems)
         overlay = overlay_stem(stems)
-        for name in compare:
-            fig = COMPARE[name](list(results), labels)
-            written.append(_save(fig, out / f"{overlay}_{name}.{fmt}", fmt, dpi))
-    return written
+        jobs += [(name, COMPARE[name], (list(results), labels),
+                  out / f"{overlay}_{name}.{fmt}") for name in compare]
+    return _draw_all(jobs, fmt, dpi, processes)
 
 
 def plot_files(
@@ -1059,6 +1112,7 @@ def plot_files(
     dpi: int = 150,
     figures: Sequence[str] | None = None,
     each: bool = False,
+    processes: int | None = None,
 ) -> list[Path]:
     """Read result files and write their figures; return the paths written.
 
@@ -1066,8 +1120,8 @@ def plot_files(
     result: all its figures, ``<stem>_<figure>.<fmt>``. Two or more: overlays of
     the fields, regression and deviation figures, ``compare_<a>_vs_<b>_<figure>.<fmt>``
     (:func:`overlay_stem`), and with ``each`` every result's own figures too.
-    ``figures`` selects by name (default all). Raises
-    :class:`foldopt.store.ResultFileError` for a file that is not a result.
+    ``figures`` selects by name (default all); ``processes`` as :func:`plot_results`.
+    Raises :class:`foldopt.store.ResultFileError` for a file that is not a result.
     """
     from foldopt.store import read_result
 
@@ -1079,4 +1133,5 @@ def plot_files(
     if len(set(stems)) < len(stems):  # same stem from different folders
         stems = [f"{p.stem}-{k}" for k, p in enumerate(paths)]
     folder = Path(out_dir) if out_dir is not None else paths[0].parent
-    return plot_results(results, stems, folder, fmt=fmt, dpi=dpi, figures=figures, each=each)
+    return plot_results(results, stems, folder, fmt=fmt, dpi=dpi, figures=figures, each=each,
+                        processes=processes)

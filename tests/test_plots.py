@@ -123,6 +123,29 @@ def test_plot_files_single(tmp_path, synthetic_quarter_circle_h5):
         _assert_png_not_blank(p)
 
 
+def test_figures_drawn_side_by_side_are_the_same_files(tmp_path, synthetic_quarter_circle_h5,
+                                                      monkeypatch):
+    """Two processes draw the same bytes as one, returned in the same order; a figure
+    that fails in a worker process fails the call."""
+    if plots.plot_jobs(6) < 2:
+        pytest.skip("one core, or no fork: figures are drawn in this process")
+    one = plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "one", dpi=DPI,
+                           processes=1)
+    two = plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "two", dpi=DPI,
+                           processes=2)
+    assert [p.name for p in two] == [p.name for p in one]
+    for a, b in zip(one, two, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+    def broken(result):
+        raise RuntimeError("this figure cannot be drawn")
+
+    monkeypatch.setitem(plots.SINGLE, "deviation", broken)
+    with pytest.raises(RuntimeError, match="cannot be drawn"):
+        plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "bad", dpi=DPI,
+                         processes=2)
+
+
 def test_plot_files_default_folder_and_overlay(tmp_path, synthetic_quarter_circle):
     a = write_result(synthetic_quarter_circle, tmp_path / "a.h5")
     b = write_result(
