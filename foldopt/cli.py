@@ -389,8 +389,10 @@ cli_sweep.register(app)
 def main() -> None:
     """Console entry point."""
     os.environ.setdefault("MPLBACKEND", "Agg")
+    from foldopt.cli_common import show_notices
     from foldopt.kernel import KernelChoiceError, kernel_setting
 
+    show_notices()
     try:  # FOLDOPT_KERNEL checked before any work (numba is not imported here)
         kernel_setting()
     except KernelChoiceError as exc:

@@ -46,6 +46,20 @@ out = _Console(highlight=False)
 err = _Console(stderr=True, highlight=False)
 
 
+def show_notices() -> None:
+    """Print the core's notices (the ``foldopt`` logger at INFO, such as the one-time
+    compile of the fast kernel) on stderr, one line each, prefixed ``note:``."""
+    import logging
+
+    logger = logging.getLogger("foldopt")
+    if logger.handlers:
+        return
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("note: %(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+
+
 def fail(message: str, code: int = 2) -> typer.Exit:
     """Print ``error: message`` on stderr; return the ``typer.Exit`` to raise."""
     err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)

@@ -22,6 +22,7 @@ local inputs. The inner integral over ``v`` is in closed form because
 from __future__ import annotations
 
 import importlib.util
+import logging
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -260,6 +261,13 @@ def kernel_setting() -> str:
     return name
 
 
+#: Said once per process when the compiled kernel is first used and numba's cache has
+#: no copy of it (a fresh install): why the run pauses.
+COMPILING = ("compiling the fast kernel (numba): about a minute of CPU, once per install; "
+             "later runs load it from numba's cache")
+_announced = False
+
+
 def compiled(done: int = 0) -> ModuleType | None:
     """The compiled kernel (:mod:`foldopt.kernel_numba`, imported on first use) or None
     for this module's numpy kernel, by :func:`kernel_setting`; ``done``: the
@@ -276,4 +284,9 @@ def compiled(done: int = 0) -> ModuleType | None:
                                     f"({exc})") from None
         _numba_installed = False  # auto: numpy, and do not try again
         return None
+    global _announced
+    if not _announced:
+        _announced = True
+        if not kernel_numba.is_cached():
+            logging.getLogger("foldopt").info(COMPILING)
     return kernel_numba

@@ -32,7 +32,9 @@ overrides both).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -1183,3 +1185,14 @@ def _basis_params(basis) -> tuple[int, float, float] | None:
 
 
 __all__ = ["CompiledRulings", "FusedEnergy", "rulings", "sheet_data"]
+
+
+def is_cached() -> bool:
+    """Whether numba's cache holds a compiled copy of this module (in ``NUMBA_CACHE_DIR``
+    when it is set; else in ``__pycache__`` beside this file or in numba's user-wide
+    cache directory): if not, the first evaluation compiles it, about a minute of CPU."""
+    pattern = f"{Path(__file__).stem}.*.nbi"
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    folders = [Path(given)] if given else [Path(__file__).parent / "__pycache__",
+                                           Path.home() / ".cache" / "numba"]
+    return any(folder.is_dir() and any(folder.rglob(pattern)) for folder in folders)

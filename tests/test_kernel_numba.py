@@ -267,3 +267,28 @@ def test_cli_refuses_an_unknown_kernel_before_any_work(tmp_path):
     assert run.stderr.strip().splitlines() == [
         "error: FOLDOPT_KERNEL='fortran': expected one of auto, numba, numpy"]
     assert not out.exists()
+
+
+def test_first_compile_is_announced_once_and_a_cached_kernel_is_not(monkeypatch, tmp_path,
+                                                                   caplog):
+    """A fresh install (numba's cache without this module) says once per process why
+    the run pauses; with the kernel in the cache it says nothing. Where numba keeps its
+    cache is read from NUMBA_CACHE_DIR like numba does."""
+    kernel_numba = pytest.importorskip("foldopt.kernel_numba")
+    monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numba")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not kernel_numba.is_cached()
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "kernel_numba._cell-79.py311.nbi").write_bytes(b"")
+    assert kernel_numba.is_cached()
+    monkeypatch.setattr(kernel_numba, "is_cached", lambda: False)
+    monkeypatch.setattr(kernel, "_announced", False)
+    with caplog.at_level("INFO", logger="foldopt"):
+        compiled(), compiled()
+    assert [r.getMessage() for r in caplog.records] == [kernel.COMPILING]
+    caplog.clear()
+    monkeypatch.setattr(kernel_numba, "is_cached", lambda: True)
+    monkeypatch.setattr(kernel, "_announced", False)
+    with caplog.at_level("INFO", logger="foldopt"):
+        compiled()
+    assert not caplog.records
