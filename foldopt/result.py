@@ -202,13 +202,23 @@ class CreaseResult:
     solution: Configuration
     baseline: Configuration
 
+    def unsigned(self) -> CreaseResult:
+        """This crease with its fold angle unsigned (``sign * gamma`` in its solution and
+        baseline: positive for mountain and valley alike), as pages and tables show it."""
+        if self.sign >= 0:
+            return self
+
+        def flip(config: Configuration) -> Configuration:
+            f = config.fields
+            return dataclasses.replace(config, fields=dataclasses.replace(f, gamma=-f.gamma))
+
+        return dataclasses.replace(self, sign=1, solution=flip(self.solution),
+                                   baseline=flip(self.baseline))
+
     def shape(self) -> dict[str, float]:
-        """:meth:`Configuration.shape` of the crease's fold, with the fold angle unsigned
-        (``sign * gamma``: positive for mountain and valley alike)."""
-        f = self.solution.fields
-        sign = self.sign if self.sign else 1
-        return {**fold_shape(f.s, sign * np.asarray(f.gamma, dtype=float), f.tau),
-                "planar_deviation_max": float(self.solution.planar_deviation().max())}
+        """:meth:`Configuration.shape` of the crease's fold, its fold angle unsigned
+        (:meth:`unsigned`)."""
+        return self.unsigned().solution.shape()
 
 
 def pattern_shape(creases: tuple[CreaseResult, ...]) -> dict[str, float]:
@@ -227,7 +237,7 @@ def pattern_shape(creases: tuple[CreaseResult, ...]) -> dict[str, float]:
         "gamma_max": max(sh["gamma_max"] for sh in shapes),
         "tau_max_abs": shapes[k]["tau_max_abs"],
         "tau_max_abs_s": shapes[k]["tau_max_abs_s"],
-        "tau_max_abs_crease": float(creases[k].index),
+        "tau_max_abs_crease": int(creases[k].index),
         "planar_deviation_max": max(sh["planar_deviation_max"] for sh in shapes),
     }
 
@@ -272,23 +282,23 @@ def crease_rows(result: Result) -> list[dict[str, Any]]:
     total = result.energy.total
     rows = []
     for c in pattern_creases(result):
-        f = c.solution.fields
-        gamma = (c.sign if c.sign else 1) * np.asarray(f.gamma, dtype=float)
-        s = np.asarray(f.s, dtype=float)
-        mean = float(np.sum(0.5 * (gamma[1:] + gamma[:-1]) * np.diff(s)) / (s[-1] - s[0]))
+        s = c.solution.fields.s
+        shape = c.shape()
         rows.append({
             "index": c.index, "s0": float(s[0]), "s1": float(s[-1]),
             "closed": bool(result.closed), "assignment": c.assignment,
-            "gamma_min": float(gamma.min()), "gamma_mean": mean,
-            "gamma_max": float(gamma.max()), "tau_max_abs": float(np.abs(f.tau).max()),
+            **{k: shape[k] for k in ("gamma_min", "gamma_mean", "gamma_max", "tau_max_abs")},
             "share": c.solution.energy.total / total if total else float("nan"),
         })
     return rows
 
 
-def crease_view(result: Result, crease: CreaseResult) -> Result:
+def crease_view(result: Result, crease: CreaseResult, *, unsigned: bool = False) -> Result:
     """``result`` seen as the single-crease result of ``crease`` (its fold, baseline,
-    ``K`` and ``gamma0``): what a figure, mesh or page of one crease takes."""
+    ``K`` and ``gamma0``): what a figure, mesh or page of one crease takes; ``unsigned``:
+    with its fold angle unsigned (:meth:`CreaseResult.unsigned`), as a page shows it."""
+    if unsigned:
+        crease = crease.unsigned()
     return dataclasses.replace(result, solution=crease.solution, baseline=crease.baseline,
                                K=crease.K, gamma0=crease.gamma0, creases=())
 
@@ -467,7 +477,7 @@ class Result:
             return pattern_shape(self.creases)
         shape = self.solution.shape()
         return {**{k: v for k, v in shape.items() if k != "planar_deviation_max"},
-                "tau_max_abs_crease": 0.0,
+                "tau_max_abs_crease": 0,
                 "planar_deviation_max": shape["planar_deviation_max"]}
 
     def shape_summary(self) -> dict[str, float | str]:

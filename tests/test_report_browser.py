@@ -303,9 +303,10 @@ def pattern_page(small_pleat_h5, tmp_path_factory) -> Path:
 
 def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_page,
                                                              small_pleat_h5):
-    """Every crease has its fields plot and readout; hovering crease 2's plot marks its
-    ruling in both views (crease 2's rulings as the result file has them), and crease 0's
-    marker stays empty."""
+    """Every crease has its fields plot and readout; hovering the valley crease 1's plot
+    marks its ruling in both views (crease 1's rulings as the result file has them), its
+    readout gives that ruling's fold angle unsigned (as the creases table does), and
+    crease 0's marker stays empty."""
     page, errors = browser.open(pattern_page, plots=5)  # 3-D, pattern, 3 x fields
     assert not errors, errors
     result = read_result(small_pleat_h5)
@@ -315,11 +316,11 @@ def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_pa
     assert names.count("rulings") == 4  # every strip's rulings, drawn ...
     assert page.evaluate("document.getElementById('folded').data.filter(t => t.name === "
                          "'rulings' && t.showlegend !== false).length") == 1  # ... named once
-    fields = page.locator("#fields-2")
-    fields.scroll_into_view_if_needed()
-    page.wait_for_timeout(200)
+    # its top row in sight (the plot is taller than the window)
+    page.evaluate("document.getElementById('fields-1').scrollIntoView({block: 'start'})")
+    page.wait_for_timeout(300)
     at = page.evaluate("""() => {
-      const gd = document.getElementById('fields-2');
+      const gd = document.getElementById('fields-1');
       const r = gd.querySelector('.draglayer .xy .nsewdrag').getBoundingClientRect();
       const xa = gd._fullLayout.xaxis;
       const s = xa.range[0] + 0.4 * (xa.range[1] - xa.range[0]);
@@ -331,20 +332,23 @@ def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_pa
                            timeout=10_000)
     page.wait_for_timeout(500)
     c, i = map(int, page.evaluate("document.body.getAttribute('data-marked')").split(":"))
-    crease = result.creases[2]
+    crease = result.creases[1]
+    assert crease.assignment == "V" and crease.sign == -1
     f = crease.solution.fields
-    assert c == 2 and abs(f.s[i] - at["s"]) <= 1.01 * (f.s[1] - f.s[0])
+    assert c == 1 and abs(f.s[i] - at["s"]) <= 1.01 * (f.s[1] - f.s[0])
     markers = page.evaluate("""() =>
       document.getElementById('folded').data.filter(t => t.meta && t.meta.role === 'marker')
         .map(t => [t.x || [], t.y || [], t.z || []])""")
     assert len(markers) == 3 and len(markers[0][0]) == 0  # crease 0's marker: nothing
-    x3, y3, z3 = markers[2]
-    side = crease.solution.right  # crease 2's own rulings: the outer band
+    x3, y3, z3 = markers[1]
+    side = crease.solution.right  # crease 1's own rulings: strip 2
     a3, b3 = f.crease_xyz[i], f.crease_xyz[i] + side.v_exit[i] * side.ruling_xyz[i]
     got = np.array([x3[:2], y3[:2], z3[:2]]).T
     np.testing.assert_allclose(got, [a3, b3], rtol=1e-4, atol=1e-5)
-    readout = page.locator("#readout-2").inner_text()
-    assert f"{f.s[i]:.4g}"[:4] in readout and "exits through" in readout
+    readout = " ".join(page.locator("#readout-1").inner_text().split())
+    degrees = float(f"{float(f'{np.degrees(-f.gamma[i]):.5g}'):.4g}")  # compact, then fmt
+    assert degrees > 0 and f"fold angle γ (°) {degrees:g}" in readout, readout
+    assert "exits through" in readout
     folded = page.locator("#folded")
     folded.scroll_into_view_if_needed()
     assert magenta_pixels(pixels(folded.screenshot())) > 30

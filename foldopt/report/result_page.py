@@ -64,7 +64,7 @@ def link_data(result: Result, scene: Scene) -> dict:
                           "a3": fg.compact(fam.a_xyz), "b3": fg.compact(fam.b_xyz),
                           "a2": fg.compact(fam.a_xy), "b2": fg.compact(fam.b_xy)}
                          for fam in crease.families],
-            "readout": _readout(c.solution),
+            "readout": _readout(c.unsigned().solution),
         })
     return {"links": links}
 
@@ -207,8 +207,8 @@ def _along_html(result: Result) -> str:
                 f'<h2>Along the crease</h2><div class="panel">{fields}</div>')
     parts = []
     for c in result.creases:
-        fields = figure_html(fg.fields_figure(crease_view(result, c), crease=c.index),
-                             f"fields-{c.index}")
+        view = crease_view(result, c, unsigned=True)  # a valley's fold angle shown > 0
+        fields = figure_html(fg.fields_figure(view, crease=c.index), f"fields-{c.index}")
         parts.append(f"<h2>Along crease {c.index} ({esc(c.assignment)})</h2>"
                      f'<div class="readout" id="readout-{c.index}"><span>{hint}</span></div>'
                      f'<div class="panel">{fields}</div>')
