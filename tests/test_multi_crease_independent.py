@@ -14,11 +14,12 @@ the flat geometry alone (the creases are concentric circular arcs, fitted here):
    the 3-D ruled surface by finite differences, plus ``K/2 int (cos(gamma/2) -
    cos(gamma0/2))^2 ds`` [eq. 20] with ``gamma`` measured between the tangent planes;
 3. the propagation (:mod:`foldopt.strips`, what the code solves) against the other
-   formulation of ``docs/creases.md``, the compatibility conditions, evaluated here as
-   residuals: the image of crease 1 on strip 1 (the 3-D end points of crease 0's right
-   rulings) has by finite differences the curvature ``kappa_g / cos(gamma/2)`` and the
-   torsion of crease 1's own fields, and each ruling of crease 0 arrives along crease
-   1's own left ruling with crease 1's own left principal curvature.
+   formulation of several creases, the compatibility conditions per ruling (which the
+   code does not implement), evaluated here as residuals: the image of crease 1 on
+   strip 1 (the 3-D end points of crease 0's right rulings) has by finite differences
+   the curvature ``kappa_g / cos(gamma/2)`` and the torsion of crease 1's own fields,
+   and each ruling of crease 0 arrives along crease 1's own left ruling with crease
+   1's own left principal curvature.
 
 ``tests/test_multi_crease_edge.py`` checks isometry, continuity and the fold angle from
 the two tangent planes; these do not repeat it.
@@ -112,9 +113,15 @@ def _flat(result):
         r = np.linalg.norm(xy - centre, axis=1)
         assert np.ptp(r) < 1e-9  # concentric arcs
         radii.append(float(r.mean()))
-    xy = result.creases[0].solution.fields.crease_xy - centre
-    phi = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
-    return centre, radii, (float(phi[0]), float(phi[-1]))
+        p = xy - centre
+        phi = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
+        if c.index == 0:
+            ends = (float(phi[0]), float(phi[-1]))
+        # the ends are common normal lines: every crease spans the same polar angles
+        np.testing.assert_allclose((phi[0], phi[-1]), ends, atol=1e-12)
+    # radius 1 / kappa_g, then one spacing further out (the right side)
+    np.testing.assert_allclose(radii, [2.0, 2.3], rtol=1e-12)
+    return centre, radii, ends
 
 
 def _families(result):
@@ -334,7 +341,7 @@ def test_energy_against_brute_force_quadrature_over_the_flat_strips(two, coarse)
                                           strict=True)) < 2e-6, msg
     # the crease energies, from the fold angle measured between the two tangent planes
     fams = _families(two)
-    K, gamma0 = 20.0, 0.5 * np.pi
+    K, gamma0 = TWO["material"]["K"], 0.5 * np.pi  # the spec's K and gamma0 = pi/2
     crease = []
     for k in range(2):
         s, gamma = _measured_gamma(fams, k)
@@ -377,10 +384,10 @@ def _image_of_crease_1(two, m: int = 8):
 
 def test_crease_1_as_strip_1_carries_it_has_its_propagated_fold_and_torsion(two):
     """The fold angle and the torsion of crease 1 measured on its 3-D image in strip 1
-    (``cos(gamma/2) = kappa_g / kappa``: the strip before a crease fixes its fold,
-    ``docs/creases.md``) against crease 1's propagated series, at difference steps 2h
-    and 4h (h = L/800). Measured: gamma to 6.3e-6, 2.5e-5 (second order in the step),
-    tau to 1.0e-7, 1.5e-7 (|tau| up to 1.4e-2)."""
+    (``cos(gamma/2) = kappa_g / kappa``: the strip before a crease fixes its fold)
+    against crease 1's propagated series, at difference steps 2h and 4h (h = L/800).
+    Measured: gamma to 6.3e-6, 2.5e-5 (second order in the step), tau to 1.0e-7,
+    1.5e-7 (|tau| up to 1.4e-2)."""
     b = two.creases[1].solution.fields
     errors = []
     for m in (2, 4):
