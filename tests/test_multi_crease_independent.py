@@ -162,8 +162,8 @@ def test_every_strip_is_developable_by_finite_differences(two):
     right: the outer band), ``T`` the unit tangent of the 3-D crease and ``d'``, both by
     central differences of the 3-D crease and rulings. Exactly developable it is 0, and
     what the differences leave falls like ``step^2``: measured max |det| / max |d'| at
-    steps h, 2h, 4h, 8h (h = L/800), worst family (crease 0's left): 5.3e-8, 2.1e-7,
-    8.5e-7, 3.4e-6 (ratios 4.0). A control: the same rulings turned in their tangent
+    steps h, 2h, 4h, 8h (h = L/800), worst family (crease 1's right): 5.5e-8, 2.2e-7,
+    8.8e-7, 3.5e-6 (ratios 4.0). A control: the same rulings turned in their tangent
     plane by 1e-3 sin(3 s) rad leave ~1e-3 at every step."""
     for (k, side), (s, xyz, d, _, _) in _families(two).items():
         residuals = _det_residuals(s, xyz, d)
