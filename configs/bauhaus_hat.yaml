@@ -1,21 +1,19 @@
 # The Bauhaus hat: an annulus folded along 4 concentric circles, alternating
 # mountain and valley (Albers' and Huffman's models; Dias and Santangelo,
 # EPL 2012). The innermost circle has radius 1; the others are its offsets
-# 0.1 apart, with a band 0.1 wide inside the first and outside the last.
+# 0.1 apart, with a band 0.1 wide inside the first and 0.05 outside the last.
 # The solve starts from a saddle on a narrower sheet and widens it
-# (the optimizer message says how far it got).
-# NOT YET SOLVED: with this version the solve reaches its time limit (600 s)
-# with the sheet widened to about 0.9 of its width, and is reported as not
-# converged: the fold angle and torsion propagated out to the fourth circle
-# ripple, and the outer band's rulings meet an edge of regression. A result
-# file is still written (foldopt plot shows how far it got).
+# (the optimizer message says how far it got). It converges in about 10 min
+# on 2 busy cores (15 widening steps). With the outer band 0.1 wide it also
+# converges, but needs 27 steps and about 23 min (solver.time_limit=1500).
 name: bauhaus_hat
 crease:
   kappa_g: 1            # the innermost circle, radius 1 ...
   s: [0, 2*pi]          # ... once around
   closed: true
 sheet:
-  width: 0.1            # the inner band (left of the first) and the outer band
+  width_left: 0.1       # the inner band (left of the first circle)
+  width_right: 0.05     # the outer band (right of the last)
 creases:
   count: 4
   family: concentric
@@ -30,3 +28,5 @@ fold:
 basis:
   degree: 6
   nodes: 64
+solver:
+  time_limit: 900       # seconds, for all the widening steps
