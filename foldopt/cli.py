@@ -94,22 +94,24 @@ def _outcome_line(result) -> str:
 def _shape_line(result, system=None) -> str:
     """The fold's shape in numbers: fold angle, torsion, planar deviation (lengths in the
     spec's unit when it has units)."""
-    shape = result.solution.shape()
+    shape = result.shape()
     scale, unit = (system.length(1.0), f" {system.length_unit}") if system is not None \
         else (1.0, "")
     per = f" 1/{system.length_unit}" if system is not None else ""
     return (f"shape: fold angle gamma min {shape['gamma_min']:.4g} / mean "
             f"{shape['gamma_mean']:.4g} / max {shape['gamma_max']:.4g} rad; largest torsion "
             f"|tau| {shape['tau_max_abs'] / scale:.3g}{per} at s = "
-            f"{shape['tau_max_abs_s'] * scale:.4g}{unit}; crease at most "
+            f"{shape['tau_max_abs_s'] * scale:.4g}{unit}"
+            + (f" of crease {int(shape['tau_max_abs_crease'])}" if result.creases else "")
+            + f"; {'every crease' if result.creases else 'crease'} at most "
             f"{shape['planar_deviation_max'] * scale:.3g}{unit} from its best-fit plane")
 
 
 def crease_table(result) -> Table:
-    """One row per crease of a pattern: its arc-length range, closed or open, mountain or
-    valley, its fold angle (min / mean / max, unsigned), its largest torsion and its share
-    of the pattern's total energy (``CreaseResult.solution.energy``)."""
-    import numpy as np
+    """One row per crease of a pattern (:func:`foldopt.result.crease_rows`): its
+    arc-length range, closed or open, mountain or valley, its fold angle (min / mean /
+    max, unsigned), its largest torsion and its share of the pattern's total energy."""
+    from foldopt.result import crease_rows
 
     table = Table(show_header=True, header_style="bold", box=None, pad_edge=False,
                   title="creases", title_justify="left")
@@ -118,18 +120,12 @@ def crease_table(result) -> Table:
                           ("max (rad)", "right"), ("|tau| max", "right"),
                           ("E share", "right")):
         table.add_column(name, justify=justify, no_wrap=True)
-    total = result.energy.total
-    for c in result.creases:
-        f = c.solution.fields
-        sign = c.sign if c.sign else 1
-        gamma = sign * np.asarray(f.gamma, dtype=float)
-        s = np.asarray(f.s, dtype=float)
-        mean = float(np.sum(0.5 * (gamma[1:] + gamma[:-1]) * np.diff(s)) / (s[-1] - s[0]))
-        share = c.solution.energy.total / total if total else float("nan")
-        table.add_row(str(c.index), f"{s[0]:.4g}..{s[-1]:.4g}",
-                      "yes" if result.closed else "no", c.assignment,
-                      f"{gamma.min():.4g}", f"{mean:.4g}", f"{gamma.max():.4g}",
-                      f"{np.abs(f.tau).max():.3g}", f"{100 * share:.1f} %")
+    for r in crease_rows(result):
+        table.add_row(str(r["index"]), f"{r['s0']:.4g}..{r['s1']:.4g}",
+                      "yes" if r["closed"] else "no", r["assignment"],
+                      f"{r['gamma_min']:.4g}", f"{r['gamma_mean']:.4g}",
+                      f"{r['gamma_max']:.4g}", f"{r['tau_max_abs']:.3g}",
+                      f"{100 * r['share']:.1f} %")
     return table
 
 
@@ -200,8 +196,8 @@ def print_summary(result, output: str, console: Console = out) -> None:
     if result.degree is not None:
         console.print(f"basis: {escape(result.degree.describe())}")
     else:
-        degree = result.basis.get("degree", result.basis.get("modes"))
-        console.print(f"basis: degree {degree} (fixed; --check-degree estimates its error)")
+        console.print(f"basis: degree {result.basis_degree} (fixed; --check-degree estimates "
+                      "its error)")
     console.print(f"optimizer: {status} ({escape(opt.message)}); {opt.iterations} iterations, "
                   f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "
