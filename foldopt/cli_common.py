@@ -48,15 +48,18 @@ err = _Console(stderr=True, highlight=False)
 
 def show_notices() -> None:
     """Print the core's notices (the ``foldopt`` logger at INFO, such as the one-time
-    compile of the fast kernel) on stderr, one line each, prefixed ``note:``."""
+    compile of the fast kernel) on stderr through :data:`err`, one line each, prefixed
+    ``note:`` (through the console, so that a progress bar on it stays whole)."""
     import logging
 
+    class _Notes(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            err.print(f"note: {record.getMessage()}", markup=False, highlight=False,
+                      soft_wrap=True)
+
     logger = logging.getLogger("foldopt")
-    if logger.handlers:
-        return
-    handler = logging.StreamHandler()
-    handler.setFormatter(logging.Formatter("note: %(message)s"))
-    logger.addHandler(handler)
+    if not any(isinstance(h, _Notes) or type(h).__name__ == "_Notes" for h in logger.handlers):
+        logger.addHandler(_Notes())
     logger.setLevel(logging.INFO)
 
 

@@ -140,8 +140,11 @@ def _report(report, console: Console) -> None:
         parts.append(f"[bold red]{report.failed} failed[/]")
     console.print(", ".join(parts) + f" in {report.seconds:.1f} s on {escape(report.executor)}")
     if unconverged := records.degree_unconverged():
-        console.print(f"[yellow]{unconverged} of the finished points did not converge in "
-                      "degree[/] (the degree_converged column; raise basis.max_degree)")
+        names = ", ".join(records.plan.points[k].stem for k in unconverged[:5])
+        more = f" and {len(unconverged) - 5} more" if len(unconverged) > 5 else ""
+        console.print(f"[yellow]{len(unconverged)} of the finished points did not converge "
+                      f"in degree[/] ({escape(names)}{more}; the degree_converged column; "
+                      "raise basis.max_degree)", soft_wrap=True)
     console.print(f"summary: {report.out / sw.SWEEP_FILE}, {report.out / sw.SUMMARY_FILE}",
                   markup=False, soft_wrap=True)
 
@@ -212,6 +215,9 @@ def sweep(
                   f"{escape(_axes_text(plan))}; warm starts {'on' if use_warm else 'off'}; "
                   f"{'compact; ' if use_compact else ''}-> {escape(str(folder))}",
                   soft_wrap=True)
+        from foldopt.kernel import COMPILED_AFTER, compiled
+
+        compiled(COMPILED_AFTER)  # the note if the workers' fast kernel is not compiled yet
     report = _run(plan, folder, quiet, jobs=n_jobs, scheduler=scheduler, warm=use_warm,
                   overwrite=overwrite, dask_timeout=dask_timeout, compact=use_compact,
                   keep=keep or ())

@@ -9,7 +9,8 @@ and sweep summaries (:mod:`foldopt.sweep`), in the manner of OpenMC's
   a reader refuses a major version it does not know);
 - ``format_version_minor``: the minor version, an integer (files written
   before minor versions existed have none: minor 0). A minor version only
-  adds names, so a reader of the same major version reads any minor.
+  adds names (or corrects values that were wrong: result 2.1), so a reader of
+  the same major version reads any minor.
 
 The history of every version is in ``docs/contract.md`` and ``CHANGELOG.md``.
 """

@@ -263,8 +263,8 @@ def kernel_setting() -> str:
 
 #: Said once per process when the compiled kernel is first used and numba's cache has
 #: no copy of it (a fresh install): why the run pauses.
-COMPILING = ("compiling the fast kernel (numba): about a minute of CPU, once per install; "
-             "later runs load it from numba's cache")
+COMPILING = ("the fast kernel (numba) is not in numba's cache yet: its first use compiles "
+             "it, about a minute of CPU once per install (later runs load it from the cache)")
 _announced = False
 
 
@@ -287,6 +287,6 @@ def compiled(done: int = 0) -> ModuleType | None:
     global _announced
     if not _announced:
         _announced = True
-        if not kernel_numba.is_cached():
+        if kernel_numba.is_cached() is False:
             logging.getLogger("foldopt").info(COMPILING)
     return kernel_numba

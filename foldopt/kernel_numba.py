@@ -32,9 +32,7 @@ overrides both).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -1187,12 +1185,15 @@ def _basis_params(basis) -> tuple[int, float, float] | None:
 __all__ = ["CompiledRulings", "FusedEnergy", "rulings", "sheet_data"]
 
 
-def is_cached() -> bool:
-    """Whether numba's cache holds a compiled copy of this module (in ``NUMBA_CACHE_DIR``
-    when it is set; else in ``__pycache__`` beside this file or in numba's user-wide
-    cache directory): if not, the first evaluation compiles it, about a minute of CPU."""
-    pattern = f"{Path(__file__).stem}.*.nbi"
-    given = os.environ.get("NUMBA_CACHE_DIR")
-    folders = [Path(given)] if given else [Path(__file__).parent / "__pycache__",
-                                           Path.home() / ".cache" / "numba"]
-    return any(folder.is_dir() and any(folder.rglob(pattern)) for folder in folders)
+def is_cached() -> bool | None:
+    """Whether numba's cache holds a compiled copy of this module for this source and
+    this numba (numba's own index files, where numba looks for them: ``NUMBA_CACHE_DIR``,
+    ``__pycache__`` beside this file or numba's user-wide cache); None if numba's cache
+    cannot be asked. If not, the first evaluation compiles it: about a minute of CPU."""
+    from numba.core.registry import CPUDispatcher
+
+    try:
+        return any(bool(d._cache._cache_file._load_index())
+                   for d in globals().values() if isinstance(d, CPUDispatcher))
+    except Exception:  # numba's cache layout is its own (private): then say nothing
+        return None

@@ -1,6 +1,6 @@
 """The energy of a crease pattern, as a function of its first crease's fields.
 
-``docs/creases.md`` (several creases): folding one crease folds the rest. The
+``docs/multi-crease.md`` (several creases): folding one crease folds the rest. The
 free fields are those of crease 0 (``tau_0``, ``gamma_0``); each next crease's
 series follow from the strip before it (:mod:`foldopt.strips`, propagation),
 and the energy is the sum over the creases of their single-crease energies

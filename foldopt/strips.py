@@ -1,7 +1,7 @@
 """Across a strip: the fields of the next crease from the fold of the one before.
 
 The strip between creases ``A = C_k`` and ``B = C_k+1`` is one developable
-surface (``docs/creases.md``, several creases): the right-side rulings of ``A``
+surface (``docs/multi-crease.md``, several creases): the right-side rulings of ``A``
 run across it and arrive at ``B``. Where a ruling from ``A``'s node ``s_j``
 arrives (``u_j`` on ``B``, at distance ``v_j``), the strip fixes ``B``'s fold:
 

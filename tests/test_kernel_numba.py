@@ -269,26 +269,41 @@ def test_cli_refuses_an_unknown_kernel_before_any_work(tmp_path):
     assert not out.exists()
 
 
-def test_first_compile_is_announced_once_and_a_cached_kernel_is_not(monkeypatch, tmp_path,
-                                                                   caplog):
+def test_first_compile_is_announced_once_and_a_cached_kernel_is_not(monkeypatch, caplog):
     """A fresh install (numba's cache without this module) says once per process why
-    the run pauses; with the kernel in the cache it says nothing. Where numba keeps its
-    cache is read from NUMBA_CACHE_DIR like numba does."""
+    the run pauses; with the kernel in the cache it says nothing."""
     kernel_numba = pytest.importorskip("foldopt.kernel_numba")
     monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numba")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert not kernel_numba.is_cached()
-    (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "kernel_numba._cell-79.py311.nbi").write_bytes(b"")
-    assert kernel_numba.is_cached()
     monkeypatch.setattr(kernel_numba, "is_cached", lambda: False)
     monkeypatch.setattr(kernel, "_announced", False)
     with caplog.at_level("INFO", logger="foldopt"):
         compiled(), compiled()
     assert [r.getMessage() for r in caplog.records] == [kernel.COMPILING]
     caplog.clear()
-    monkeypatch.setattr(kernel_numba, "is_cached", lambda: True)
-    monkeypatch.setattr(kernel, "_announced", False)
-    with caplog.at_level("INFO", logger="foldopt"):
-        compiled()
-    assert not caplog.records
+    for cached in (True, None):  # in the cache, or numba's cache cannot be asked
+        monkeypatch.setattr(kernel_numba, "is_cached", lambda cached=cached: cached)
+        monkeypatch.setattr(kernel, "_announced", False)
+        with caplog.at_level("INFO", logger="foldopt"):
+            compiled()
+        assert not caplog.records
+
+
+def test_is_cached_asks_numbas_own_index(tmp_path):
+    """An empty NUMBA_CACHE_DIR holds no copy (numba reads its index there, as it would
+    to load one); after a compiled evaluation in that folder it holds one. Both in fresh
+    processes, as a user's runs are."""
+    import subprocess
+
+    pytest.importorskip("numba")
+    ask = "from foldopt import kernel_numba as k; print(k.is_cached())"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run(code: str) -> str:
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, timeout=600, check=True).stdout.split()[-1]
+
+    assert run(ask) == "False"
+    # compile (and cache) one small kernel function, then ask in a new process
+    run("from foldopt import kernel_numba as k; "
+        "k._angle(1.0, 0.0, 0.1, 0.0, 1.5, 0.0, 0.0, 1.0); print('ok')")
+    assert run(ask) == "True"

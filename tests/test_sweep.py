@@ -865,7 +865,7 @@ def test_a_point_not_converged_in_degree_is_said(spec_file, tmp_path):
     assert row["degree"] == "8" and row["degree_converged"] == "false"
     text = " ".join(res.output.split())
     assert "degree 8 (not converged in degree)" in text
-    assert "1 of the finished points did not converge in degree" in text
+    assert "1 of the finished points did not converge in degree (width=0.5;" in text
     # a cap of one degree would give no estimate at all: refused
     res = sweep(spec_file, "--set", "basis.degree=auto", "--set", "basis.max_degree=4",
                 "--grid", "sheet.width=0.5", "--out", tmp_path / "cap")

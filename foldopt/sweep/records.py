@@ -282,10 +282,10 @@ class Records:
     def is_finished(self, k: int) -> bool:
         return int(self.status[k]) in (STATUS_CODES[DONE], STATUS_CODES[NOT_CONVERGED])
 
-    def degree_unconverged(self) -> int:
-        """How many finished points have a degree study that did not converge."""
-        return int(np.count_nonzero(self.finished_mask
-                                    & (self.numbers[:, _COLUMN["degree_converged"]] == 0)))
+    def degree_unconverged(self) -> list[int]:
+        """The finished points whose degree study did not converge, in index order."""
+        mask = self.finished_mask & (self.numbers[:, _COLUMN["degree_converged"]] == 0)
+        return [int(k) for k in np.flatnonzero(mask)]
 
     def code(self, k: int) -> str:
         return _STATUS_NAME[int(self.status[k])]
