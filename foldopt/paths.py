@@ -10,14 +10,23 @@ existing file that is not one of foldopt's own unless ``--force``.
 The checks look with ``os.stat`` / ``os.lstat`` only: they never open a file,
 so they cannot block. Each failure is a :class:`PathError` whose message is one
 line naming the path.
+
+And the one way every file foldopt writes is written (results, sweep summaries,
+pages, exports): :func:`atomic_path`, a temporary file in the target's folder
+renamed onto it (``os.replace``) only once it is whole; :func:`written_together`
+makes the files of one command (``export --mesh --fold``) all appear, or none.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import errno
 import os
+import re
+import secrets
 import stat
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 #: the longest file name (one path component) and path; POSIX values as fallback
@@ -134,3 +143,136 @@ def check_output_folder(path: str | os.PathLike, what: str = "output folder") ->
     if not stat.S_ISDIR(mode):
         raise PathError(f"{what} {path} exists and is {_kind(mode)}, not a folder")
     return path
+
+
+# --- atomic writes ------------------------------------------------------------------------
+
+#: the name of a temporary file of :func:`atomic_path` for the file ``NAME``:
+#: ``.NAME.`` + 12 hexadecimal digits + ``.tmp`` (group ``name``: the target's name);
+#: earlier versions, with ``tempfile.mkstemp``, put eight letters, digits or ``_`` there
+TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?:[0-9a-f]{12}|[a-z0-9_]{8})\.tmp")
+
+#: the writes of the innermost :func:`written_together` block, waiting for its end
+_PENDING: contextvars.ContextVar[list | None] = contextvars.ContextVar(
+    "foldopt_pending_writes", default=None)
+
+
+def _temporary_name(path: Path) -> Path:
+    return path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+
+
+def new_file(path: str | os.PathLike) -> Path:
+    """A new empty temporary file next to ``path`` (named as :data:`TEMPORARY` says), with
+    the permissions of any new file.
+
+    ``tempfile.mkstemp`` makes its files private (mode 0600) whatever the umask, and
+    renamed into place they would stay so: results in a shared folder could not be
+    read by colleagues. Opened with mode 0666, the umask applies as for any file the
+    user creates (0644 under the usual umask 022).
+    """
+    path = Path(path)
+    for _ in range(100):
+        name = _temporary_name(path)
+        try:
+            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return name
+    raise FileExistsError(f"no free temporary file name in {path.parent}")
+
+
+def _sync(path: Path) -> None:
+    with open(path, "rb") as fh:
+        os.fsync(fh.fileno())
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary file next to ``path``, renamed onto it if the block succeeds.
+
+    The file at ``path`` is either the old one or the whole new one: on any
+    failure (or interrupt) the temporary file is removed and the exception
+    propagates. Inside :func:`written_together` the rename waits for the end of
+    that block.
+    """
+    path = Path(path)
+    tmp = new_file(path)
+    try:
+        yield tmp
+        _sync(tmp)
+        pending = _PENDING.get()
+        if pending is None:
+            os.replace(tmp, path)
+        else:
+            pending.append((tmp, path))
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _backup(path: Path) -> Path | None:
+    """A hard link to the existing file ``path`` (None: there is none, or the file system
+    cannot link), so that a replaced file can be put back."""
+    for _ in range(100):
+        name = _temporary_name(path)
+        try:
+            os.link(path, name, follow_symlinks=False)
+        except FileExistsError:
+            continue
+        except OSError:
+            return None
+        return name
+    return None
+
+
+def _commit(pending: list[tuple[Path, Path]]) -> None:
+    """Rename every temporary onto its target; if one rename fails (or is interrupted),
+    put back the targets already replaced: the old file where there was one (when its
+    backup link could be made), no file where there was none."""
+    if len(pending) == 1:
+        os.replace(*pending[0])
+        return
+    done: list[tuple[Path, Path | None, bool]] = []
+    backups: list[Path] = []
+    try:
+        for tmp, path in pending:
+            existed = os.path.lexists(path)
+            backup = _backup(path) if existed else None
+            if backup is not None:
+                backups.append(backup)
+            os.replace(tmp, path)
+            done.append((path, backup, existed))
+    except BaseException:
+        for path, backup, existed in reversed(done):
+            with contextlib.suppress(OSError):
+                if backup is not None:
+                    os.replace(backup, path)
+                elif not existed:
+                    path.unlink(missing_ok=True)
+        raise
+    finally:
+        for backup in backups:
+            with contextlib.suppress(OSError):
+                backup.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def written_together() -> Iterator[None]:
+    """The files written through :func:`atomic_path` in this block appear together at its
+    end, or (on any failure or interrupt in it) none of them do, and every file they
+    would have replaced is left as it was."""
+    pending: list[tuple[Path, Path]] = []
+    token = _PENDING.set(pending)
+    try:
+        yield
+        _PENDING.reset(token)
+        token = None
+        _commit(pending)
+    except BaseException:
+        for tmp, _ in pending:
+            tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        if token is not None:
+            _PENDING.reset(token)

@@ -36,7 +36,6 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import secrets
 from collections.abc import Iterator
 from datetime import datetime, timezone
 from pathlib import Path
@@ -48,6 +47,7 @@ import scipy
 from foldopt import __version__, h5format, paths
 from foldopt.conventions import EXIT_EDGE
 from foldopt.convergence import DegreeStudy
+from foldopt.paths import atomic_path
 from foldopt.result import (
     Configuration,
     CreaseResult,
@@ -153,45 +153,6 @@ def _write_strips(parent: h5py.Group, result: Result) -> None:
                 exit_crease[arrived], exit_s[arrived] = nxt, at
         g.create_dataset("exit_crease", data=exit_crease)
         g.create_dataset("exit_s", data=exit_s)
-
-
-def _new_file(folder: Path, *, prefix: str, suffix: str) -> str:
-    """Create a new empty file in ``folder`` with the permissions of any new file.
-
-    ``tempfile.mkstemp`` makes its files private (mode 0600) whatever the umask, and
-    renamed into place they would stay so: results in a shared folder could not be
-    read by colleagues. Opened with mode 0666, the umask applies as for any file the
-    user creates (0644 under the usual umask 022).
-    """
-    for _ in range(100):
-        name = folder / f"{prefix}{secrets.token_hex(6)}{suffix}"
-        try:
-            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        os.close(fd)
-        return str(name)
-    raise FileExistsError(f"no free temporary file name in {folder}")
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """A temporary file next to ``path``, renamed onto it if the block succeeds.
-
-    The file at ``path`` is either the old one or the whole new one: on any
-    failure (or interrupt) the temporary file is removed and the exception
-    propagates.
-    """
-    path = Path(path)
-    tmp = _new_file(path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        yield Path(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 @contextlib.contextmanager

@@ -454,8 +454,10 @@ def test_lock_and_leftovers_in_a_sweep_folder(spec_file, two_point_sweep, tmp_pa
     assert (out / ".notes.csv.backup.tmp").read_text() == "mine"
     stale = out / ".width=0.4.h5.k2j4h6g8.tmp"  # a real leftover of a killed write
     stale.write_bytes(b"half a file")
+    made = out / ".width=0.3.h5.3f9a0c1b2d4e.tmp"  # as the writer names them now (12 hex)
+    made.write_bytes(b"half a file")
     assert sweep(spec_file, *TWO, "--out", out).exit_code == 0
-    assert not stale.exists()
+    assert not stale.exists() and not made.exists()
 
     (out / ".sweep.lock").unlink()
     (out / ".sweep.lock").mkdir()  # a stale lock folder

@@ -18,12 +18,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
-import re
 import stat
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from foldopt import paths
 from foldopt.result import Result
 from foldopt.sweep.axes import SweepError
 from foldopt.sweep.plan import Point, SweepPlan
@@ -31,9 +31,8 @@ from foldopt.sweep.summaries import SUMMARY_FILE, SWEEP_FILE
 
 LOCK_FILE = ".sweep.lock"
 
-#: A temporary file of :func:`foldopt.store.atomic_path`: ``.NAME.XXXXXXXX.tmp``
-#: (``tempfile.mkstemp``'s eight random letters, digits or underscores).
-_TEMPORARY = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.tmp")
+#: A temporary file of :func:`foldopt.paths.atomic_path` (``.NAME.<random>.tmp``).
+_TEMPORARY = paths.TEMPORARY
 
 
 @contextlib.contextmanager
