@@ -160,18 +160,27 @@ def export(
 
 def _write_exports(ex, res, result, mesh, svg, dxfs, fold, unit, segments, rulings,
                    hinges) -> None:
+    """Every file asked for, or none (:func:`foldopt.paths.written_together`): each is
+    written whole to a temporary beside it, and all are renamed into place at the end."""
+    from foldopt.paths import written_together
+
+    written = []
     try:
         for path in (mesh, svg, *dxfs, fold):  # like solve and plot: make the folders
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
-        if mesh is not None:
-            typer.echo(str(ex.write_mesh(res, mesh, rulings=rulings, segments=segments).path))
-        if svg is not None:
-            typer.echo(str(ex.write_pattern_svg(res, svg, unit_mm=unit, rulings=hinges)))
-        for path in dxfs:
-            typer.echo(str(ex.write_pattern_dxf(res, path, unit_mm=unit, rulings=hinges)))
-        if fold is not None:
-            typer.echo(str(ex.write_fold(res, fold, rulings=hinges)))
+        with written_together():
+            if mesh is not None:
+                written.append(ex.write_mesh(res, mesh, rulings=rulings,
+                                             segments=segments).path)
+            if svg is not None:
+                written.append(ex.write_pattern_svg(res, svg, unit_mm=unit, rulings=hinges))
+            for path in dxfs:
+                written.append(ex.write_pattern_dxf(res, path, unit_mm=unit, rulings=hinges))
+            if fold is not None:
+                written.append(ex.write_fold(res, fold, rulings=hinges))
+        for path in written:
+            typer.echo(str(path))
     except OSError as exc:
         raise fail(f"could not write ({exc.strerror or exc}): {exc.filename or ''}") from None
     except ValueError as exc:

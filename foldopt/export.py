@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from foldopt.paths import atomic_path
 from foldopt.result import (
     EXIT_END,
     EXIT_START,
@@ -553,7 +554,7 @@ def write_mesh(
         mesh = build_pattern_mesh(result, rulings=rulings, segments=segments, planar=planar)
     else:
         mesh = build_mesh(result, rulings=rulings, segments=segments, planar=planar)
-    with open(path, "w", encoding="ascii", newline="\n") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="ascii", newline="\n") as fh:
         writers[suffix](mesh, fh, _safe_name(result.name), _unit_words(result))
     return Mesh(mesh.xyz, mesh.xy, mesh.faces, mesh.side, mesh.planar, path, mesh.strip)
 
@@ -736,7 +737,8 @@ def write_pattern_svg(
             "d": d_poly(result.curve.points, bool(result.curve.fit.get("closed")))})
     tree = ET.ElementTree(svg)
     ET.indent(tree)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
+    with atomic_path(path) as tmp:
+        tree.write(tmp, encoding="utf-8", xml_declaration=True)
     return path
 
 
@@ -798,7 +800,8 @@ def write_pattern_dxf(
         for _, seg in segments:
             a, b = mm(seg)
             msp.add_line(a, b, dxfattribs={"layer": f"rulings-{name}"})
-    doc.saveas(path)
+    with atomic_path(path) as tmp:
+        doc.saveas(tmp)
     return path
 
 
@@ -972,5 +975,6 @@ def write_fold(
         data = pattern_fold_data(result, rulings=rulings)
     else:
         data = fold_data(result, rulings=rulings)
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     return path

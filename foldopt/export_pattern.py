@@ -41,6 +41,7 @@ from foldopt.export import (
     pattern_scale,
     ruling_indices,
 )
+from foldopt.paths import atomic_path
 from foldopt.result import (
     CreaseResult,
     Result,
@@ -284,5 +285,6 @@ def write_pattern_svg(result: Result, path: str | os.PathLike, *,
                     "id": f"ruling-{st.index}-{i}", "d": d_poly(seg)})
     tree = ET.ElementTree(svg)
     ET.indent(tree)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
+    with atomic_path(path) as tmp:
+        tree.write(tmp, encoding="utf-8", xml_declaration=True)
     return path

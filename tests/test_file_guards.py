@@ -330,6 +330,124 @@ def test_ctrl_c_during_solve_exits_130_with_one_line_and_nothing_written(tmp_pat
     assert files(tmp_path) == set()
 
 
+# --- export: whole files or none ------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def pattern_h5(tmp_path_factory) -> Path:
+    """A real result of several creases (the curved pleat, given fold: 4 s)."""
+    path = tmp_path_factory.mktemp("pattern") / "pleat.h5"
+    done = sub("solve", ROOT / "configs" / "curved_pleat.yaml", "-q", "-o", path,
+               "--set", "fold.mode=fixed", "--set", "basis.degree=2", "--set", "basis.nodes=16",
+               "--set", "solver.grid_points=81", timeout=180)
+    assert done.returncode == 0, done.stderr
+    return path
+
+
+class _Stop(OSError):
+    """The injected failure: a disk that fills up half-way through a file."""
+
+
+def _fail_mid_write(monkeypatch, suffix: str, exc: BaseException) -> None:
+    """Make the writer of ``suffix`` files write part of its file, then raise ``exc``."""
+    import pathlib
+    import xml.etree.ElementTree as ET
+
+    import ezdxf.document
+
+    from foldopt import export as ex
+
+    def partial(target) -> None:
+        with open(target, "w", encoding="utf-8") as fh:
+            fh.write("partial " * 100)
+        raise exc
+
+    if suffix in ex.MESH_FORMATS:
+        def writer(mesh, fh, *args):
+            fh.write("v 0 0 0\n" * 100)
+            fh.flush()
+            raise exc
+        monkeypatch.setattr(ex, f"_write_{suffix[1:]}", writer)
+    elif suffix == ".svg":
+        monkeypatch.setattr(ET.ElementTree, "write", lambda self, target, **kw: partial(target))
+    elif suffix == ".dxf":
+        monkeypatch.setattr(ezdxf.document.Drawing, "saveas",
+                            lambda self, target, *a, **kw: partial(target))
+    else:
+        monkeypatch.setattr(pathlib.Path, "write_text", lambda self, *a, **kw: partial(self))
+
+
+#: (option, file name, result): every kind of file ``export`` writes, of one crease and of
+#: a pattern of several
+EXPORTS = [("--mesh", "m.obj", "one"), ("--mesh", "m.stl", "one"), ("--mesh", "m.ply", "one"),
+           ("--pattern", "p.svg", "one"), ("--pattern", "p.dxf", "one"),
+           ("--dxf", "d.dxf", "one"), ("--fold", "f.fold", "one"),
+           ("--mesh", "m.obj", "pattern"), ("--pattern", "p.svg", "pattern"),
+           ("--fold", "f.fold", "pattern")]
+
+
+@pytest.mark.parametrize("exc", ["disk full", "Ctrl-C"])
+@pytest.mark.parametrize(("option", "name", "which"), EXPORTS)
+def test_an_export_that_fails_mid_write_leaves_no_file(tmp_path, monkeypatch, good, pattern_h5,
+                                                      option, name, which, exc):
+    """Issue 18: an export that fails half-way (a full disk, Ctrl-C) leaves neither its
+    file nor a temporary, and a file it would have replaced is as it was."""
+    source = good if which == "one" else pattern_h5
+    out = tmp_path / "out"
+    out.mkdir()
+    error = _Stop(28, "No space left on device") if exc == "disk full" else KeyboardInterrupt()
+    _fail_mid_write(monkeypatch, Path(name).suffix, error)
+    done = cli("export", source, option, out / name)
+    assert done.exit_code == (2 if exc == "disk full" else 130), done.output
+    assert "Traceback" not in done.output
+    assert files(out) == set()
+    (out / name).write_bytes(b"the user's old file")
+    done = cli("export", source, option, out / name)
+    assert done.exit_code != 0
+    assert files(out) == {name}
+    assert (out / name).read_text() == "the user's old file"
+
+
+def test_an_export_of_several_files_writes_all_or_none(tmp_path, monkeypatch, good):
+    """Issue 18: ``--mesh --pattern --fold`` with the last one failing leaves none of the
+    new files (the mesh and the SVG were finished first) and the old ones untouched."""
+    _fail_mid_write(monkeypatch, ".fold", _Stop(28, "No space left on device"))
+    args = ["--mesh", tmp_path / "m.obj", "--pattern", tmp_path / "p.svg",
+            "--fold", tmp_path / "f.fold"]
+    before = files(tmp_path)
+    refused(cli("export", good, *args), "could not write")
+    assert files(tmp_path) == before
+    (tmp_path / "p.svg").write_bytes(b"old pattern")
+    refused(cli("export", good, *args), "could not write")
+    assert files(tmp_path) == before | {"p.svg"}
+    assert (tmp_path / "p.svg").read_text() == "old pattern"
+    monkeypatch.undo()
+    done = cli("export", good, *args)  # and without the failure: all three, replacing p.svg
+    assert done.exit_code == 0, done.output
+    assert files(tmp_path) == before | {"m.obj", "p.svg", "f.fold"}
+    assert (tmp_path / "p.svg").read_text().startswith("<?xml")
+
+
+def test_written_together_puts_back_what_it_replaced_when_a_rename_fails(tmp_path,
+                                                                        monkeypatch):
+    """The last step of an export of several files renames each onto its target; a
+    rename that fails puts back the files already renamed (the old one, or none)."""
+    (tmp_path / "b.txt").write_text("old b")
+    real = os.replace
+
+    def replace(src, dst):
+        if Path(dst).name == "c.txt":
+            raise _Stop(5, "Input/output error")
+        real(src, dst)
+
+    monkeypatch.setattr(paths.os, "replace", replace)
+    with pytest.raises(_Stop), paths.written_together():
+        for name in ("a.txt", "b.txt", "c.txt"):
+            with paths.atomic_path(tmp_path / name) as tmp:
+                tmp.write_text(f"new {name}")
+    assert files(tmp_path) == {"b.txt"}
+    assert (tmp_path / "b.txt").read_text() == "old b"
+
+
 # --- random damage (the long run multiplies the count: docs/dev/robustness_run.py) -------
 
 SCALE = max(1, int(os.environ.get("FOLDOPT_ROBUSTNESS_SCALE", "1")))
