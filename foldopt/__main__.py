@@ -1,6 +1,6 @@
 """``python -m foldopt``: the same as the ``foldopt`` command."""
 
-from foldopt.cli import main
+from foldopt.launch import main
 
 if __name__ == "__main__":
     main()

@@ -232,7 +232,9 @@ def solve(
         _solve(spec_path, output, overrides, as_json, quiet, check_degree, report, force)
     except KeyboardInterrupt:
         # the result is written atomically (store.atomic_hdf5): interrupted, it is not there
-        raise fail("interrupted (Ctrl-C); nothing was written", 130) from None
+        from foldopt.launch import EXIT_INTERRUPTED, INTERRUPTED
+
+        raise fail(f"{INTERRUPTED}; nothing was written", EXIT_INTERRUPTED) from None
 
 
 def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as_json: bool,

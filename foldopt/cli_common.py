@@ -2,7 +2,8 @@
 
 A failure prints one line ``error: MESSAGE`` on stderr (the message escaped,
 so text from a spec or a path is never read as rich markup) and exits with
-``code``: 2 for bad input, as the contract says.
+``code``: 2 for bad input, as the contract says; Ctrl-C in any command exits 130
+with one line (:class:`Group`, and :mod:`foldopt.launch` during start-up).
 
 The consoles never break a line when they write to a pipe or a file (a log
 keeps one line per message, numbers and paths whole); on a terminal they wrap
@@ -52,6 +53,13 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
+def interrupted() -> typer.Exit:
+    """Print ``error: interrupted (Ctrl-C)``; return the ``typer.Exit`` (130) to raise."""
+    from foldopt.launch import EXIT_INTERRUPTED, INTERRUPTED
+
+    return fail(INTERRUPTED, EXIT_INTERRUPTED)
+
+
 def input_file(path: Path, what: str = "") -> Path:
     """``path`` checked as an input file (:func:`foldopt.paths.check_input`); a refusal
     fails with one line, exit 2."""
@@ -96,7 +104,20 @@ def _plain_flags(command, ctx) -> None:
 
 class Group(TyperGroup):
     """foldopt's command group (``typer.Typer(cls=Group)``): its commands' flags are
-    listed as flags in ``--help``."""
+    listed as flags in ``--help``, and Ctrl-C in any of them ends with one line
+    ``error: interrupted (Ctrl-C)`` and exit 130 (Typer alone exits 130 saying nothing)."""
+
+    def make_context(self, *args, **kwargs):
+        try:  # parsing the command line
+            return super().make_context(*args, **kwargs)
+        except KeyboardInterrupt:
+            raise interrupted() from None
+
+    def invoke(self, ctx):
+        try:  # the command
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise interrupted() from None
 
     def get_command(self, ctx, cmd_name):
         command = super().get_command(ctx, cmd_name)

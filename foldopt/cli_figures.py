@@ -61,11 +61,13 @@ def plot(
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
         raise fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.paths import written_together
     from foldopt.plots import plot_files
 
     try:
-        written = plot_files(results, out_dir=out, fmt=fmt, dpi=dpi, figures=figures or None,
-                             each=each)
+        with written_together():  # every figure, or none
+            written = plot_files(results, out_dir=out, fmt=fmt, dpi=dpi,
+                                 figures=figures or None, each=each)
     except ResultFileError as exc:
         raise fail(str(exc)) from None
     except ValueError as exc:

@@ -302,10 +302,12 @@ def plot_sweep(
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
         raise fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.paths import written_together
     from foldopt.plots_sweep import plot_sweep_file
 
     try:
-        written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi)
+        with written_together():  # every figure, or none
+            written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi)
     except ValueError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:

@@ -262,6 +262,9 @@ def written_together() -> Iterator[None]:
     """The files written through :func:`atomic_path` in this block appear together at its
     end, or (on any failure or interrupt in it) none of them do, and every file they
     would have replaced is left as it was."""
+    if _PENDING.get() is not None:  # inside another such block: its end is this one's
+        yield
+        return
     pending: list[tuple[Path, Path]] = []
     token = _PENDING.set(pending)
     try:

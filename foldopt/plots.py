@@ -41,6 +41,7 @@ from matplotlib.transforms import offset_copy
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from foldopt.export import _planar_map, _side_layout, sheet_loops
+from foldopt.paths import atomic_path
 from foldopt.result import (
     FLAT,
     SIDES,
@@ -970,7 +971,8 @@ COMPARE = {
 
 
 def _save(fig: Figure, path: Path, fmt: str, dpi: int) -> Path:
-    fig.savefig(path, format=fmt, dpi=dpi)
+    with atomic_path(path) as tmp:  # whole or not there (a failure, Ctrl-C)
+        fig.savefig(tmp, format=fmt, dpi=dpi)
     return path
 
 

@@ -23,6 +23,7 @@ matplotlib.use("Agg")
 import numpy as np
 from matplotlib.figure import Figure
 
+from foldopt.paths import atomic_path
 from foldopt.sweep import DONE, NOT_CONVERGED, STATUS_CODES, SweepData, read_sweep
 
 #: The paper's bound on the spread of the natural ruling angles (rad).
@@ -236,7 +237,8 @@ def plot_sweep_file(
 
     def save(fig: Figure, stem: str) -> None:
         target = folder / f"{stem}.{fmt}"
-        fig.savefig(target, format=fmt, dpi=dpi)
+        with atomic_path(target) as tmp:  # whole or not there (a failure, Ctrl-C)
+            fig.savefig(tmp, format=fmt, dpi=dpi)
         written.append(target)
 
     leaves = [key.rsplit(".", 1)[-1] for key, _, _ in data.axes]

@@ -448,6 +448,167 @@ def test_written_together_puts_back_what_it_replaced_when_a_rename_fails(tmp_pat
     assert (tmp_path / "b.txt").read_text() == "old b"
 
 
+# --- Ctrl-C in every command ----------------------------------------------------------
+
+SWEEP_SPEC = """\
+name: cheap
+crease: {kappa_g: 1, s: [0, pi/2]}
+sheet: {width: 0.5}
+material: {K: 10, gamma0: pi/2}
+fold: {mode: uniform}
+basis: {degree: 2, nodes: 16}
+solver: {grid_points: 41}
+"""
+
+
+@pytest.fixture(scope="module")
+def sweep_h5(tmp_path_factory) -> Path:
+    """The sweep.h5 of a real 2 x 2 sweep (a grid of two axes, 4 cheap points)."""
+    folder = tmp_path_factory.mktemp("sweep")
+    spec = folder / "cheap.yaml"
+    spec.write_text(SWEEP_SPEC)
+    done = cli("sweep", spec, "--grid", "sheet.width=0.3,0.4", "--grid",
+               "material.K=10,20", "--jobs", "1", "--out", folder / "out", "-q")
+    assert done.exit_code == 0, done.output
+    return folder / "out" / "sweep.h5"
+
+
+def _one_interrupted_line(text: str, *context) -> None:
+    lines = [line for line in text.splitlines() if line.strip()]
+    assert lines == ["error: interrupted (Ctrl-C)"], (*context, text[-2000:])
+
+
+def _interrupting(monkeypatch, target: str) -> None:
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(target, stop)
+
+
+#: each command, and a function inside its work that Ctrl-C is made to stop
+INTERRUPTED_COMMANDS = {
+    "info": (["info", "{good}"], "foldopt.store.read_result"),
+    "info --json": (["info", "--json", "{good}"], "foldopt.result.Result.summary"),
+    "plot": (["plot", "{good}", "--out", "{out}"], "foldopt.plots.plot_files"),
+    "export": (["export", "{good}", "--mesh", "{out}/m.obj"], "foldopt.export.build_mesh"),
+    "report": (["report", "{good}", "-o", "{out}/r.html"], "foldopt.cli_report.write_page"),
+    "plot-sweep": (["plot-sweep", "{sweep}", "--out", "{out}"],
+                   "foldopt.plots_sweep.plot_sweep_file"),
+    "materials": (["materials"], "foldopt.materials.table"),
+}
+
+
+@pytest.mark.parametrize("command", list(INTERRUPTED_COMMANDS))
+def test_ctrl_c_in_any_command_is_one_line_and_exit_130(tmp_path, monkeypatch, good, sweep_h5,
+                                                        command):
+    """Issue 18: Ctrl-C in a command other than ``solve`` exits 130 with one line on stderr
+    (Typer alone exits 130 saying nothing; older click said "Aborted!" with exit 1)."""
+    args, target = INTERRUPTED_COMMANDS[command]
+    out = tmp_path / "out"
+    out.mkdir()
+    _interrupting(monkeypatch, target)
+    done = cli(*[a.format(good=good, out=out, sweep=sweep_h5) for a in args])
+    assert done.exit_code == 130, done.output
+    _one_interrupted_line(done.output)
+    assert files(out) == set()
+
+
+def test_ctrl_c_between_two_figures_leaves_none(tmp_path, monkeypatch, good):
+    """Ctrl-C while ``plot`` saves its second figure: not the first one either."""
+    from matplotlib.figure import Figure
+
+    real, calls = Figure.savefig, []
+
+    def savefig(self, target, *args, **kwargs):
+        calls.append(target)
+        if len(calls) == 2:
+            with open(target, "wb") as fh:
+                fh.write(b"half a png")
+            raise KeyboardInterrupt
+        return real(self, target, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    done = cli("plot", good, "--out", tmp_path / "figures")
+    assert done.exit_code == 130, done.output
+    _one_interrupted_line(done.output)
+    assert len(calls) == 2
+    assert not list((tmp_path / "figures").iterdir())
+
+
+def test_ctrl_c_in_a_weakref_callback_is_raised_again(monkeypatch):
+    """Found by the random-moment test below: SIGINT landing in a weak-reference callback
+    (matplotlib has many) was printed as "Exception ignored in ..." and the command went
+    on to exit 0. The entry point's hook raises it again in ordinary code."""
+    import weakref
+
+    from foldopt import launch
+
+    monkeypatch.setattr(sys, "unraisablehook", launch._unraisable(sys.unraisablehook))
+
+    class Thing:
+        pass
+
+    def callback(ref):
+        raise KeyboardInterrupt
+
+    thing = Thing()
+    ref = weakref.ref(thing, callback)
+    with pytest.raises(KeyboardInterrupt):
+        del thing  # the callback's KeyboardInterrupt is unraisable here
+        time.sleep(2.0)  # ... and raised again within 0.01 s
+    assert ref() is None
+
+
+def _interrupt_at(args: list, delay: float) -> tuple[int | None, str]:
+    """``foldopt ARGS`` sent SIGINT after ``delay`` s: (exit code, stderr), or (None, stderr)
+    if it had finished first."""
+    proc = subprocess.Popen([sys.executable, "-m", "foldopt", *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(delay)
+    finished = proc.poll() is not None
+    if not finished:
+        proc.send_signal(signal.SIGINT)
+    try:
+        _, stderr = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail(f"foldopt {args[0]} did not stop within 60 s of Ctrl-C")
+    return (None if finished else proc.returncode), stderr
+
+
+def test_ctrl_c_at_a_random_moment_of_start_up_or_work(tmp_path, good, sweep_h5):
+    """SIGINT at a random moment from 0.4 s (past Python's own start-up, into the imports
+    of the command line, numpy, h5py, matplotlib) to the end of the command: exit 130 (as
+    the shell reports it: Python may end by re-raising SIGINT after the line) with one
+    line, no traceback, no file written; or, when the signal comes after the work, exit 0
+    with nothing on stderr (Ctrl-C in Python's teardown is ignored). A Ctrl-C that lands
+    in a weak-reference callback is raised again (``foldopt.launch``), never lost with an
+    "Exception ignored" message. ``FOLDOPT_ROBUSTNESS_SCALE`` runs more."""
+    rng = np.random.default_rng(SEED + 18)
+    out = tmp_path / "out"
+    commands = [["info", good], ["plot", good, "--out", out], ["export", good, "--mesh",
+                out / "m.obj", "--fold", out / "m.fold"], ["report", good, "-o", out / "r.html"],
+                ["plot-sweep", sweep_h5, "--out", out], ["materials"]]
+    counts = {"interrupted_commands": 0, "interrupts_after_the_end": 0}
+    for trial in range(len(commands) * SCALE):
+        args = commands[trial % len(commands)]
+        out.mkdir(exist_ok=True)
+        delay = float(rng.uniform(0.4, 3.0))
+        code, stderr = _interrupt_at(args, delay)
+        if code is None or code == 0:  # done before the signal (0: it came in the teardown)
+            assert code is None or stderr == "", (args[0], stderr[-2000:])
+            counts["interrupts_after_the_end"] += 1
+        else:
+            counts["interrupted_commands"] += 1
+            assert code in (130, -signal.SIGINT), (args[0], code, stderr[-2000:])
+            assert "Traceback" not in stderr, stderr[-2000:]
+            _one_interrupted_line(stderr, args[0], code, delay)
+            assert files(out) == set(), args
+        shutil.rmtree(out)
+    _log(counts)
+
+
 # --- random damage (the long run multiplies the count: docs/dev/robustness_run.py) -------
 
 SCALE = max(1, int(os.environ.get("FOLDOPT_ROBUSTNESS_SCALE", "1")))
