@@ -337,18 +337,24 @@ def _is_sweep_summary(path: Path) -> bool:
 
 
 def _sweep_pointer(path: Path, as_json: bool) -> None:
-    """``info`` of a sweep summary: what it holds and where to look (it is not a result)."""
-    import h5py
+    """``info`` of a sweep summary: what it holds and where to look (it is not a result).
+    The file is read, and so checked, by :func:`foldopt.sweep.read_sweep` (a damaged one:
+    one line, exit 2); the counts are its points' statuses."""
+    import numpy as np
 
-    from foldopt import h5format
+    from foldopt.sweep import STATUS_CODES, read_sweep
 
-    with h5py.File(path, "r") as f:
-        counts = {key: int(f.attrs.get(key, 0)) for key in ("points", "done", "not_converged",
-                                                            "failed")}
-        name = h5format.text(f.attrs.get("name", path.parent.name))
-        axes = list(f["axes"]) if "axes" in f else []
-        compact = bool(f.attrs.get("compact", False))
-        kept = int(sum(1 for x in f["file"].asstr()[()].ravel() if x)) if "file" in f else 0
+    try:
+        data = read_sweep(path)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    status = data.arrays["status"]
+    counts = {"points": int(status.size)}
+    for key in ("done", "not converged", "failed"):
+        counts[key.replace(" ", "_")] = int(np.count_nonzero(status == STATUS_CODES[key]))
+    name, axes, compact = data.name, [key for key, _, _ in data.axes], data.compact
+    files = data.arrays.get("file")
+    kept = 0 if files is None else int(sum(1 for x in files.ravel() if x))
     csv = path.with_name("summary.csv")
     if as_json:
         typer.echo(json.dumps({"name": name, "sweep": str(path), "summary_csv": str(csv),

@@ -12,6 +12,15 @@ and sweep summaries (:mod:`foldopt.sweep`), in the manner of OpenMC's
   adds names, so a reader of the same major version reads any minor.
 
 The history of every version is in ``docs/contract.md`` and ``CHANGELOG.md``.
+
+And the checked accessors both readers use on a file's content (issue 18: a damaged
+file must give one clear error, never a traceback, a hang or gigabytes allocated):
+:func:`member` follows hard links only (a soft or external link could lead to
+another file or a FIFO), :func:`dataset` checks a dataset's storage, type, size
+and shape before it reads it, :func:`number`, :func:`string` and :func:`flag`
+check an attribute's type. Each raises ``KeyError``, ``TypeError`` or
+``ValueError`` naming what it found; the readers turn those into their one-line
+error.
 """
 
 from __future__ import annotations
@@ -117,3 +126,114 @@ def check_header(attrs: Any, kind: FileType, path: str | os.PathLike) -> tuple[i
     if not isinstance(minor, int) or minor < 0:
         raise FormatError(f"{path}: format_version_minor {minor} is not a version number")
     return major, minor
+
+
+#: the most elements one dataset of a foldopt file may declare (a result allows 100,001
+#: grid points, 9 numbers each for a frame; a sweep 1,000,000 points): a damaged file
+#: cannot make a reader allocate gigabytes
+MAX_ELEMENTS = 10_000_000
+
+
+def _link(group: Any, name: str, path: str) -> Any:
+    import h5py
+
+    link = group.get(name, getlink=True)
+    if link is None:
+        return None
+    if not isinstance(link, h5py.HardLink):
+        kind = "to another file" if isinstance(link, h5py.ExternalLink) else "(soft)"
+        raise ValueError(f"{path} is a link {kind}; a foldopt file holds its data itself")
+    return link
+
+
+def has(group: Any, path: str) -> bool:
+    """Whether ``path`` under ``group`` exists, looked up without following any link (a
+    soft or external link on the way is refused: ``ValueError``)."""
+    import h5py
+
+    obj = group
+    for part in path.split("/"):
+        if not isinstance(obj, h5py.Group) or _link(obj, part, path) is None:
+            return False
+        obj = obj[part]
+    return True
+
+
+def member(group: Any, path: str) -> Any:
+    """The object at ``path`` under ``group``, each step a hard link inside the file.
+
+    A foldopt file holds its data itself: a soft or external link (which h5py would
+    follow into another file, a FIFO, ...) is refused before it is followed.
+    """
+    import h5py
+
+    obj = group
+    for part in path.split("/"):
+        if not isinstance(obj, h5py.Group):
+            raise TypeError(f"{path}: {part!r} is inside a {type(obj).__name__}, not a group")
+        if _link(obj, part, path) is None:
+            raise KeyError(f"{path} is missing")
+        obj = obj[part]
+    return obj
+
+
+def dataset(group: Any, path: str, *, kinds: str = "fiu", shape: tuple | None = None,
+            ndim: int | None = None, max_elements: int = MAX_ELEMENTS) -> np.ndarray:
+    """The dataset at ``path``, checked before it is read: stored in the file (not
+    virtual, no external storage), of a dtype kind in ``kinds`` (``"text"``: strings,
+    read as ``str``), of at most ``max_elements`` elements, of ``shape`` (or with
+    ``ndim`` dimensions)."""
+    import h5py
+
+    obj = member(group, path)
+    if not isinstance(obj, h5py.Dataset):
+        raise TypeError(f"{path} is a {type(obj).__name__}, not a dataset")
+    if obj.is_virtual or obj.external:
+        raise ValueError(f"{path} is stored outside the file (a virtual dataset or external "
+                         "storage); a foldopt file holds its data itself")
+    text = kinds == "text"
+    if text and h5py.check_string_dtype(obj.dtype) is None:
+        raise TypeError(f"{path} holds {obj.dtype} data, not text")
+    if not text and obj.dtype.kind not in kinds:
+        raise TypeError(f"{path} holds {obj.dtype} data, not numbers")
+    found = obj.shape if obj.shape is not None else None
+    if obj.size is None or found is None or obj.size > max_elements:
+        raise ValueError(f"{path} declares {obj.size} elements, more than a foldopt file "
+                         f"holds ({max_elements})")
+    if shape is not None and found != tuple(shape):
+        raise ValueError(f"{path} has shape {found}, expected {tuple(shape)}")
+    if ndim is not None and len(found) != ndim:
+        raise ValueError(f"{path} has shape {found}, expected a {ndim}-D array")
+    return obj.asstr()[()] if text else obj[()]
+
+
+def string(value: Any) -> str:
+    """A text attribute's value as ``str`` (a number, reference or array is refused)."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    if not isinstance(value, (str, bytes)):
+        raise TypeError(f"a text attribute holds {type(value).__name__}, not text")
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def number(attrs: Any, key: str, where: str = "") -> float:
+    """A finite real number attribute (a reference, text or array is refused)."""
+    value = attrs[key]
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                     np.floating)):
+        raise TypeError(f"{where}{key} is {type(value).__name__}, not a number")
+    if not np.isfinite(value):
+        raise ValueError(f"{where}{key} is {value}, not finite")
+    return float(value)
+
+
+def flag(attrs: Any, key: str, default: bool) -> bool:
+    """A boolean attribute (``closed``, ``zip``); a number, text or reference is refused."""
+    value = attrs.get(key, default)
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{key} is {type(value).__name__}, not a bool")
+    return bool(value)

@@ -256,12 +256,7 @@ def write_result(result: Result, path: str | os.PathLike) -> Path:
     return path
 
 
-def _str(value) -> str:
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if not isinstance(value, (str, bytes)):
-        raise TypeError(f"a text attribute holds {type(value).__name__}, not text")
-    return value.decode() if isinstance(value, bytes) else str(value)
+_str = h5format.string
 
 
 #: trailing shape of each array after its one row per grid point (none: 1-D)
@@ -271,29 +266,9 @@ _TRAILING = {"crease_xy": (2,), "crease_xyz": (3,), "frame_xyz": (3, 3), "exit_x
 _INTEGER = {"exit_through"}
 #: arrays that may hold +-inf (never NaN): v0 is infinite where the rulings are parallel
 _MAY_BE_INFINITE = {"v0"}
-#: the most elements one array of a result may declare (the spec allows 100,001 grid
-#: points; a frame array is 9 per point): a damaged file cannot make the reader allocate
-#: gigabytes
-MAX_ELEMENTS = 10_000_000
-
-
-def _member(group: h5py.Group, path: str):
-    """The object at ``path`` under ``group``, each step a hard link inside the file.
-
-    A foldopt result holds its data itself: a soft or external link (which h5py would
-    follow into another file, a FIFO, ...) is refused before it is followed.
-    """
-    obj = group
-    for part in path.split("/"):
-        link = obj.get(part, getlink=True)
-        if link is None:
-            raise KeyError(f"{path} is missing")
-        if not isinstance(link, h5py.HardLink):
-            kind = "to another file" if isinstance(link, h5py.ExternalLink) else "(soft)"
-            raise ValueError(f"{path} is a link {kind}; a foldopt result holds its data "
-                             "itself")
-        obj = obj[part]
-    return obj
+#: the most elements one array of a result may declare (:data:`h5format.MAX_ELEMENTS`)
+MAX_ELEMENTS = h5format.MAX_ELEMENTS
+_member = h5format.member
 
 
 def _array(group: h5py.Group, path: str, *, rows: int | None = None,
@@ -301,26 +276,10 @@ def _array(group: h5py.Group, path: str, *, rows: int | None = None,
     """The numeric dataset at ``path``, checked before it is read: stored in the file
     (not virtual, no external storage), numeric, of a bounded size, with ``rows`` rows
     and its trailing shape (:data:`_TRAILING`); without ``rows``, ``ndim`` dimensions."""
-    obj = _member(group, path)
     name = path.rsplit("/", 1)[-1]
-    if not isinstance(obj, h5py.Dataset):
-        raise TypeError(f"{path} is a {type(obj).__name__}, not a dataset")
-    if obj.is_virtual or obj.external:
-        raise ValueError(f"{path} is stored outside the file (a virtual dataset or external "
-                         "storage); a foldopt result holds its data itself")
-    kinds = "iu" if name in _INTEGER else "fiu"
-    if obj.dtype.kind not in kinds:
-        raise TypeError(f"{path} holds {obj.dtype} data, not numbers")
-    shape = obj.shape or ()
-    if obj.size is None or obj.size > MAX_ELEMENTS:
-        raise ValueError(f"{path} declares {obj.size} elements, more than a result holds "
-                         f"({MAX_ELEMENTS})")
-    expected = None if rows is None else (rows, *_TRAILING.get(name, ()))
-    if expected is not None and shape != expected:
-        raise ValueError(f"{path} has shape {shape}, expected {expected}")
-    if rows is None and len(shape) != ndim:
-        raise ValueError(f"{path} has shape {shape}, expected a {ndim}-D array")
-    return obj[()]
+    return h5format.dataset(group, path, kinds="iu" if name in _INTEGER else "fiu",
+                            shape=None if rows is None else (rows, *_TRAILING.get(name, ())),
+                            ndim=ndim if rows is None else None)
 
 
 def _finite(array: np.ndarray, path: str) -> np.ndarray:
@@ -331,27 +290,8 @@ def _finite(array: np.ndarray, path: str) -> np.ndarray:
     return array
 
 
-def _number(attrs, key: str, where: str = "") -> float:
-    """A finite real number attribute (a reference, text or array is refused)."""
-    value = attrs[key]
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                     np.floating)):
-        raise TypeError(f"{where}{key} is {type(value).__name__}, not a number")
-    if not np.isfinite(value):
-        raise ValueError(f"{where}{key} is {value}, not finite")
-    return float(value)
-
-
-def _flag(attrs, key: str, default: bool) -> bool:
-    """A boolean attribute (``closed``); a number, text or reference is refused."""
-    value = attrs.get(key, default)
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{key} is {type(value).__name__}, not a bool")
-    return bool(value)
+_number = h5format.number
+_flag = h5format.flag
 
 
 def _count(attrs, key: str, where: str = "") -> int:

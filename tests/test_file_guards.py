@@ -609,6 +609,133 @@ def test_ctrl_c_at_a_random_moment_of_start_up_or_work(tmp_path, good, sweep_h5)
     _log(counts)
 
 
+# --- damaged sweep summaries (issue 18 item 10, the sweep half) ------------------------
+
+def _replace(f: h5py.File, name: str, **kw) -> None:
+    """``name`` recreated with ``kw`` (``data=...``, or ``shape``/``dtype``/...)."""
+    del f[name]
+    f.create_dataset(name, **kw)
+
+
+def _damage_sweep(path: Path, how: str, tmp_path: Path) -> None:
+    with h5py.File(path, "r+") as f:
+        shape = f["reduction"].shape
+        if how == "no sweep_yaml":
+            del f.attrs["sweep_yaml"]
+        elif how == "no axes":
+            del f["axes"]
+        elif how == "no labels":
+            del f["labels"]
+        elif how == "sweep_yaml a list":
+            f.attrs["sweep_yaml"] = "- sheet.width\n- material.K\n"
+        elif how == "sweep_yaml invalid YAML":
+            f.attrs["sweep_yaml"] = "grid: {sheet.width: [0.3, 0.4\n"
+        elif how == "sweep_yaml a number":
+            f.attrs["sweep_yaml"] = 7.0
+        elif how == "sweep_yaml an alias bomb":
+            f.attrs["sweep_yaml"] = ("a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+                f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+                for p, c in zip("abcdefgh", "bcdefghi", strict=True)) + "grid: {sheet.width: *i}\n")
+        elif how == "extra grid axis":
+            grid = h5py_text(f.attrs["sweep_yaml"])
+            f.attrs["sweep_yaml"] = grid + "  sheet.width_left: [0.1]\n"
+        elif how == "strings in a numeric field":
+            _replace(f, "energy/total", data=np.full(shape, "1.5", dtype=object),
+                     dtype=h5py.string_dtype())
+        elif how == "references in a numeric field":
+            _replace(f, "reduction", shape=shape, dtype=h5py.ref_dtype)
+        elif how == "an extra dimension":
+            _replace(f, "gamma_max", data=np.zeros((*shape, 2)))
+        elif how == "1e10 rows":
+            _replace(f, "upsilon_min", shape=(10**10,), dtype="f8", chunks=(4096,))
+        elif how == "1e10 labels":
+            _replace(f, "labels/material.K", shape=(10**10,), dtype=h5py.string_dtype(),
+                     chunks=(4096,))
+        elif how == "inf energy":
+            data = f["energy/crease"][()]
+            data.flat[0] = np.inf
+            f["energy/crease"][...] = data
+        elif how == "NaN energy of a finished point":
+            data = f["baseline/energy/total"][()]
+            data.flat[1] = np.nan
+            f["baseline/energy/total"][...] = data
+        elif how == "unknown status":
+            data = f["status"][()]
+            data.flat[0] = 7
+            f["status"][...] = data
+        elif how == "rulings of the wrong length":
+            _replace(f, "left/beta", data=np.zeros((*shape, 3)))
+        elif how == "labels of the wrong length":
+            _replace(f, "labels/sheet.width", data=["0.3"], dtype=h5py.string_dtype())
+        elif how == "zip a string":
+            f.attrs["zip"] = "no"
+        elif how == "axis of NaN":
+            _replace(f, "axes/sheet.width", data=np.array([np.nan, 0.4]))
+        else:
+            raise AssertionError(how)
+
+
+def h5py_text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+SWEEP_DAMAGES = ["no sweep_yaml", "no axes", "no labels", "sweep_yaml a list",
+                 "sweep_yaml invalid YAML", "sweep_yaml a number", "sweep_yaml an alias bomb",
+                 "extra grid axis", "strings in a numeric field",
+                 "references in a numeric field", "an extra dimension", "1e10 rows",
+                 "1e10 labels", "inf energy", "NaN energy of a finished point",
+                 "unknown status", "rulings of the wrong length", "labels of the wrong length",
+                 "zip a string", "axis of NaN"]
+
+
+@pytest.mark.parametrize("how", SWEEP_DAMAGES)
+def test_a_damaged_sweep_summary_is_refused_by_every_reader(tmp_path, sweep_h5, how):
+    """Issue 18 item 10: ``sweep.h5`` damaged in one name, header intact: ``read_sweep``
+    refuses it, ``plot-sweep``, ``plot`` and ``info`` exit 2 with one line and write
+    nothing (before: ``KeyError``/``TypeError``/``ArrayMemoryError`` tracebacks, figures
+    of infinite energies, or ``info`` printing counts from a file it never checked)."""
+    path = tmp_path / "sweep.h5"
+    shutil.copy(sweep_h5, path)
+    _damage_sweep(path, how, tmp_path)
+    from foldopt.sweep import read_sweep
+
+    with pytest.raises(ValueError, match="damaged"):
+        read_sweep(path)
+    out = tmp_path / "figures"
+    refused(cli("plot-sweep", path, "--out", out), "damaged")
+    refused(cli("plot", path, "--out", out), "damaged")
+    refused(cli("info", path), "damaged")
+    refused(cli("info", "--json", path), "damaged")
+    assert not out.exists() or not list(out.iterdir())
+
+
+@pytest.mark.parametrize("kind", ["external link", "virtual dataset", "soft link out"])
+def test_links_out_of_a_sweep_summary_are_refused_without_hanging(tmp_path, sweep_h5, kind):
+    """A sweep summary whose ``reduction`` is a link to a FIFO (or a virtual dataset
+    reading one) hung ``plot-sweep`` and ``info``; now one line, exit 2."""
+    path = tmp_path / "sweep.h5"
+    shutil.copy(sweep_h5, path)
+    os.mkfifo(tmp_path / "pipe.h5")
+    with h5py.File(path, "r+") as f:
+        shape = f["reduction"].shape
+        del f["reduction"]
+        if kind == "external link":
+            f["reduction"] = h5py.ExternalLink(str(tmp_path / "pipe.h5"), "/reduction")
+        elif kind == "virtual dataset":
+            layout = h5py.VirtualLayout(shape=shape, dtype="f8")
+            layout[...] = h5py.VirtualSource(str(tmp_path / "pipe.h5"), "reduction",
+                                             shape=shape)
+            f.create_virtual_dataset("reduction", layout, fillvalue=0.0)
+        else:
+            f["reduction"] = h5py.SoftLink("/no/such/thing")
+    for command in (["plot-sweep", path, "--out", tmp_path / "figures"], ["info", path]):
+        refused(sub(*command, timeout=30), "reduction")
+    assert not (tmp_path / "figures").exists()
+
+
+# --- damaged /curve (a drawn crease's source and fit) -------------------------------------
+
+
 # --- random damage (the long run multiplies the count: docs/dev/robustness_run.py) -------
 
 SCALE = max(1, int(os.environ.get("FOLDOPT_ROBUSTNESS_SCALE", "1")))

@@ -49,6 +49,7 @@ import numpy as np
 import yaml
 
 from foldopt import __version__, h5format
+from foldopt.sweep.axes import MAX_POINTS
 from foldopt.sweep.records import (
     _COLUMN,
     DONE,
@@ -282,49 +283,129 @@ class SweepData:
 
 
 _ARRAYS = ("reduction", "gamma_min", "gamma_max", "gamma_range", "upsilon_min", "status")
+#: statuses of a point with a result (its energies are numbers, never NaN)
+_WITH_RESULT = (STATUS_CODES[DONE], STATUS_CODES[NOT_CONVERGED])
 
 
-def _labels(f, key: str, major: int) -> tuple[str, ...]:
-    if major == 1:
-        return tuple(h5format.text(x) for x in f["axes"][key].attrs["labels"])
-    return tuple(h5format.text(x) for x in f["labels"][key][()])
+def _numbers(f, path: str, shape: tuple, kinds: str = "fiu") -> np.ndarray:
+    """A numeric dataset of ``shape``: numbers or NaN (no result), never +-inf."""
+    data = h5format.dataset(f, path, kinds=kinds, shape=shape)
+    if data.dtype.kind == "f" and np.isinf(data).any():
+        raise ValueError(f"{path} holds an infinite number")
+    return data
+
+
+def _definition(f) -> dict:
+    """``sweep_yaml``: text, of a bounded size, read by the spec's hardened YAML loader,
+    a mapping whose ``grid`` maps each axis's key to its values."""
+    from foldopt.spec import MAX_SPEC_BYTES, _yaml_load
+
+    if "sweep_yaml" not in f.attrs:
+        raise KeyError("sweep_yaml is missing")
+    text = h5format.string(f.attrs["sweep_yaml"])
+    if len(text) > MAX_SPEC_BYTES:
+        raise ValueError(f"sweep_yaml is longer than {MAX_SPEC_BYTES} characters")
+    definition = _yaml_load(text, "sweep_yaml")
+    grid = definition.get("grid") if isinstance(definition, dict) else None
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError(f"sweep_yaml is {type(definition).__name__}, not a sweep definition "
+                         "(a mapping with a grid of axes)")
+    for key in grid:
+        if not isinstance(key, str) or not key or "/" in key:
+            raise ValueError(f"sweep_yaml: the grid key {key!r} is not an axis name")
+    return definition
+
+
+def _read_axes(f, keys: list[str], major: int, zipped: bool):
+    """Every axis (key, numbers or None, labels) and the unit of those that have one, with
+    ``/axes`` holding exactly the grid's axes; and the sweep's shape."""
+    import h5py
+
+    group = h5format.member(f, "axes")
+    if not isinstance(group, h5py.Group):
+        raise TypeError(f"axes is a {type(group).__name__}, not a group")
+    stored = sorted(group)
+    if stored != sorted(keys):
+        raise ValueError(f"/axes holds {stored}, but the grid (sweep_yaml) has {keys}")
+    axes, units, lengths = [], {}, []
+    for key in keys:
+        ds = h5format.member(f, f"axes/{key}")
+        numeric = isinstance(ds, h5py.Dataset) and ds.dtype.kind == "f"
+        values = h5format.dataset(f, f"axes/{key}", kinds="f" if numeric else "text", ndim=1)
+        if numeric and not np.all(np.isfinite(values)):
+            raise ValueError(f"axes/{key} is not finite")
+        n = values.shape[0]
+        if major == 1:
+            raw = ds.attrs["labels"]
+            if not isinstance(raw, np.ndarray) or raw.shape != (n,) or raw.dtype.kind not in "OSU":
+                raise ValueError(f"axes/{key}: its labels are not {n} strings")
+            labels = tuple(h5format.string(x) for x in raw)
+        else:
+            labels = tuple(h5format.dataset(f, f"labels/{key}", kinds="text", shape=(n,)))
+        axes.append((str(key), values if numeric else None, labels))
+        if "unit" in ds.attrs:
+            units[str(key)] = h5format.string(ds.attrs["unit"])
+        lengths.append(n)
+    if zipped and len(set(lengths)) != 1:
+        raise ValueError(f"a zipped sweep's axes have different lengths {lengths}")
+    shape = (lengths[0],) if zipped else tuple(lengths)
+    size = math.prod(shape)
+    if not 1 <= size <= MAX_POINTS:
+        raise ValueError(f"the axes make {size} points; a sweep has 1 to {MAX_POINTS}")
+    return axes, units, shape
 
 
 def _read(f, path: Path) -> SweepData:
+    """Every name a reader uses, checked (``h5format``'s accessors, as the result reader)
+    before it is used: types, shapes against the axes, sizes, finiteness."""
     major, minor = h5format.check_header(f.attrs, h5format.SWEEP, path)
-    definition = yaml.safe_load(h5format.text(f.attrs["sweep_yaml"]))
-    axes, units = [], {}
-    for key in definition["grid"]:
-        ds = f["axes"][key]
-        numbers = ds[()] if ds.dtype.kind == "f" else None
-        axes.append((str(key), numbers, _labels(f, key, major)))
-        if "unit" in ds.attrs:
-            units[str(key)] = h5format.text(ds.attrs["unit"])
-    arrays = {name: f[name][()] for name in _ARRAYS}
+    definition = _definition(f)
+    zipped = h5format.flag(f.attrs, "zip", False)
+    axes, units, shape = _read_axes(f, list(definition["grid"]), major, zipped)
+    arrays = {name: _numbers(f, name, shape, "iu" if name == "status" else "fiu")
+              for name in _ARRAYS}
+    if not np.isin(arrays["status"], list(STATUS_CODES.values())).all():
+        raise ValueError(f"status holds codes other than {sorted(STATUS_CODES.values())}")
+    with_result = np.isin(arrays["status"], _WITH_RESULT)
     for part in ENERGY_PARTS:
-        arrays[f"energy/{part}"] = f["energy"][part][()]
-        arrays[f"baseline/{part}"] = f["baseline"]["energy"][part][()]
+        for name, where in ((f"energy/{part}", f"energy/{part}"),
+                            (f"baseline/{part}", f"baseline/energy/{part}")):
+            arrays[name] = _numbers(f, where, shape)
+            if np.isnan(arrays[name][with_result]).any():
+                raise ValueError(f"{where} is NaN at a point with a result")
     for name in ("file", "message", "outcome"):  # result file, failure message, outcome
-        if name in f:
-            arrays[name] = f[name].asstr()[()]
+        if h5format.has(f, name):
+            arrays[name] = h5format.dataset(f, name, kinds="text", shape=shape)
     for name in SHAPE_NUMBERS:
-        if name in f:
-            arrays[name] = f[name][()]
-    curves = {s: f[f"{s}/beta"][()] if f"{s}/beta" in f else None for s in ("left", "right")}
-    band = None
-    if "left/beta_low" in f:
-        band = {s: (f[f"{s}/beta_low"][()], f[f"{s}/beta_high"][()]) for s in ("left", "right")}
+        if h5format.has(f, name):
+            arrays[name] = _numbers(f, name, shape)
+    t = None
+    if h5format.has(f, "t"):
+        t = h5format.dataset(f, "t", kinds="f", ndim=1)
+        if not np.all(np.isfinite(t)):
+            raise ValueError("t is not finite")
+    curves, band = {"left": None, "right": None}, None
+    for side in ("left", "right"):
+        if h5format.has(f, f"{side}/beta"):
+            if t is None:
+                raise KeyError(f"{side}/beta is along t, and t is missing")
+            curves[side] = _numbers(f, f"{side}/beta", (*shape, t.size))
+    if h5format.has(f, "left/beta_low"):
+        if t is None:
+            raise KeyError("left/beta_low is along t, and t is missing")
+        band = {s: (_numbers(f, f"{s}/beta_low", t.shape), _numbers(f, f"{s}/beta_high", t.shape))
+                for s in ("left", "right")}
+    spec_yaml = h5format.string(f.attrs["spec_yaml"]) if "spec_yaml" in f.attrs else ""
     return SweepData(
-        name=h5format.text(f.attrs["name"]), zipped=bool(f.attrs["zip"]), axes=tuple(axes),
-        arrays=arrays, t=f["t"][()] if "t" in f else None, beta_left=curves["left"],
-        beta_right=curves["right"], band=band, compact=bool(f.attrs.get("compact", False)),
-        base_yaml=h5format.text(f.attrs.get("spec_yaml", "")), version=(major, minor),
-        units=units)
+        name=h5format.string(f.attrs["name"]), zipped=zipped, axes=tuple(axes),
+        arrays=arrays, t=t, beta_left=curves["left"], beta_right=curves["right"], band=band,
+        compact=h5format.flag(f.attrs, "compact", False), base_yaml=spec_yaml,
+        version=(major, minor), units=units)
 
 
 def read_sweep(path: str | os.PathLike) -> SweepData:
     """Read ``sweep.h5`` (format version 1 or 2). Raises ``ValueError`` for a file that
-    is not one, or is damaged."""
+    is not one, or is damaged (one line naming what is wrong)."""
     path = Path(path)
     with h5format.open_file(path, ValueError) as f:
         try:
@@ -332,9 +413,11 @@ def read_sweep(path: str | os.PathLike) -> SweepData:
         except h5format.FormatError:
             raise
         except (KeyError, OSError, TypeError, ValueError, RuntimeError, AttributeError,
-                yaml.YAMLError) as exc:
+                OverflowError, yaml.YAMLError) as exc:
+            # ValueError includes the YAML loader's SpecError and UnicodeDecodeError
+            message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
             raise ValueError(f"{path}: incomplete or damaged foldopt sweep summary "
-                             f"({type(exc).__name__}: {exc})") from None
+                             f"({type(exc).__name__}: {message})") from None
 
 
 def read_header(path: Path) -> tuple[str, bool] | None:
