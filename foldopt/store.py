@@ -395,18 +395,35 @@ def _write_curve(group: h5py.Group, curve: DrawnCurve) -> None:
 
 
 def _read_curve(f: h5py.File) -> DrawnCurve | None:
-    """``/curve``, or None (an expression crease, or a file before format 1.6)."""
-    if "curve" not in f:
+    """``/curve``, or None (an expression crease, or a file before format 1.6); every
+    attribute of its type (text, a finite number, a bool, a count), ``unit`` positive,
+    ``smoothing`` a number or NaN (none given), ``points`` (k, 2) finite, k >= 2."""
+    if not h5format.has(f, "curve"):
         return None
     g = _member(f, "curve")
+    if not isinstance(g, h5py.Group):
+        raise TypeError(f"curve is a {type(g).__name__}, not a group")
     a = g.attrs
-    smoothing = float(a["smoothing"])
-    fit = {key: (_str(a[f"fit_{key}"]) if kind is str else kind(a[f"fit_{key}"]))
-           for key, kind in _FIT_KEYS.items()}
+    for key in ("file", "source", "element", "unit", "smoothing",
+                *(f"fit_{key}" for key in _FIT_KEYS)):
+        if key not in a:
+            raise KeyError(f"curve/{key} is missing")
+    unit = _number(a, "unit", "curve/")
+    if unit <= 0:
+        raise ValueError(f"curve/unit is {unit}, not a positive length")
+    smoothing = a["smoothing"]
+    if not (isinstance(smoothing, (float, np.floating)) and np.isnan(smoothing)):
+        smoothing = _number(a, "smoothing", "curve/")
+    readers = {str: lambda k: _str(a[k]), bool: lambda k: _flag(a, k, False),
+               int: lambda k: _count(a, k, "curve/"), float: lambda k: _number(a, k, "curve/")}
+    fit = {key: readers[kind](f"fit_{key}") for key, kind in _FIT_KEYS.items()}
+    points = _finite(_array(f, "curve/points", ndim=2), "curve/points")
+    if points.shape[1] != 2 or points.shape[0] < 2:
+        raise ValueError(f"curve/points has shape {points.shape}, expected (k, 2) with k >= 2")
     return DrawnCurve(file=_str(a["file"]), source=_str(a["source"]),
-                      element=_str(a["element"]) or None, unit=float(a["unit"]),
-                      smoothing=None if np.isnan(smoothing) else smoothing, fit=fit,
-                      points=_finite(_array(f, "curve/points", ndim=2), "curve/points"))
+                      element=_str(a["element"]) or None, unit=unit,
+                      smoothing=None if np.isnan(smoothing) else float(smoothing), fit=fit,
+                      points=points)
 
 
 def _read_degree(f: h5py.File) -> DegreeStudy | None:

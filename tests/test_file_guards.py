@@ -736,6 +736,105 @@ def test_links_out_of_a_sweep_summary_are_refused_without_hanging(tmp_path, swee
 # --- damaged /curve (a drawn crease's source and fit) -------------------------------------
 
 
+@pytest.fixture
+def drawn(tmp_path, synthetic_quarter_circle) -> Path:
+    """A result of a drawn crease: the quarter circle with a ``/curve`` group (its drawn
+    points on the arc, the fit's numbers as a fit of them would give)."""
+    from foldopt.result import DrawnCurve
+
+    t = np.linspace(0.0, np.pi / 2, 12)
+    fit = {"length": np.pi / 2, "closed": False, "reoriented": False, "smoothing": 1e-6,
+           "residual_rms": 1e-5, "residual_max": 3e-5, "n_points": 12, "modes": 8,
+           "parameter": "arc length"}
+    curve = DrawnCurve(file="/drawings/quarter.csv", source="csv", element=None, unit=1.0,
+                       smoothing=None, fit=fit, points=np.column_stack([np.cos(t), np.sin(t)]))
+    path = tmp_path / "drawn.h5"
+    write_result(dataclasses.replace(synthetic_quarter_circle, curve=curve), path)
+    return path
+
+
+def _damage_curve(path: Path, how: str) -> None:
+    with h5py.File(path, "r+") as f:
+        g, points = f["curve"], f["curve/points"][()]
+        if how == "NaN in the drawn points":
+            points[3, 1] = np.nan
+            del g["points"]
+            g["points"] = points
+        elif how == "points of three columns":
+            del g["points"]
+            g["points"] = np.column_stack([points, points[:, 0]])
+        elif how == "points 1-D":
+            del g["points"]
+            g["points"] = points[:, 0]
+        elif how == "one drawn point":
+            del g["points"]
+            g["points"] = points[:1]
+        elif how == "points as text":
+            del g["points"]
+            g["points"] = np.array([["1", "2"]] * 4, dtype=h5py.string_dtype())
+        elif how == "no points":
+            del g["points"]
+        elif how == "missing file name":
+            del g.attrs["file"]
+        elif how == "file name a number":
+            g.attrs["file"] = 3.0
+        elif how == "unit as text":
+            g.attrs["unit"] = "1"
+        elif how == "unit NaN":
+            g.attrs["unit"] = np.nan
+        elif how == "unit 0":
+            g.attrs["unit"] = 0.0
+        elif how == "smoothing as text":
+            g.attrs["smoothing"] = "0.5"
+        elif how == "fit_closed as text":
+            g.attrs["fit_closed"] = "no"
+        elif how == "fit_n_points 2.5":
+            g.attrs["fit_n_points"] = 2.5
+        elif how == "fit_length inf":
+            g.attrs["fit_length"] = np.inf
+        elif how == "fit_residual_rms a reference":
+            g.attrs["fit_residual_rms"] = f["fields/s"].ref
+        elif how == "missing fit_parameter":
+            del g.attrs["fit_parameter"]
+        elif how == "curve a dataset":
+            del f["curve"]
+            f["curve"] = np.zeros(3)
+        elif how == "curve a link out":
+            del f["curve"]
+            f["curve"] = h5py.ExternalLink("elsewhere.h5", "/curve")
+        else:
+            raise AssertionError(how)
+
+
+CURVE_DAMAGES = ["NaN in the drawn points", "points of three columns", "points 1-D",
+                 "one drawn point", "points as text", "no points", "missing file name",
+                 "file name a number", "unit as text", "unit NaN", "unit 0",
+                 "smoothing as text", "fit_closed as text", "fit_n_points 2.5",
+                 "fit_length inf", "fit_residual_rms a reference", "missing fit_parameter",
+                 "curve a dataset", "curve a link out"]
+
+
+def test_the_drawn_curve_reads_back(drawn):
+    curve = read_result(drawn).curve
+    assert curve is not None and curve.name == "quarter.csv" and curve.points.shape == (12, 2)
+    assert curve.smoothing is None and curve.fit["closed"] is False
+
+
+@pytest.mark.parametrize("how", CURVE_DAMAGES)
+def test_a_damaged_curve_group_is_refused_by_every_reader(tmp_path, drawn, how):
+    """Issue 18: ``/curve`` (a drawn crease, result format 1.6 on) damaged in one name:
+    refused as damaged, one line, exit 2, nothing written (before: text read as a number,
+    ``"no"`` read as True, a (k, 3) array of points drawn, a NaN unit accepted)."""
+    _damage_curve(drawn, how)
+    with pytest.raises(ResultFileError, match="damaged"):
+        read_result(drawn)
+    out = tmp_path / "out"
+    refused(cli("info", drawn), "damaged")
+    refused(cli("export", drawn, "--pattern", out / "p.svg"), "damaged")
+    refused(cli("plot", drawn, "--out", out), "damaged")
+    assert not out.exists() or not list(out.iterdir())
+
+
 # --- random damage (the long run multiplies the count: docs/dev/robustness_run.py) -------
 
 SCALE = max(1, int(os.environ.get("FOLDOPT_ROBUSTNESS_SCALE", "1")))
