@@ -347,8 +347,9 @@ class _Stop(OSError):
     """The injected failure: a disk that fills up half-way through a file."""
 
 
-def _fail_mid_write(monkeypatch, suffix: str, exc: BaseException) -> None:
-    """Make the writer of ``suffix`` files write part of its file, then raise ``exc``."""
+def _fail_mid_write(monkeypatch, suffix: str, exc: BaseException, size: int = 800) -> None:
+    """Make the writer of ``suffix`` files write ``size`` bytes of its file, then raise
+    ``exc``."""
     import pathlib
     import xml.etree.ElementTree as ET
 
@@ -358,12 +359,12 @@ def _fail_mid_write(monkeypatch, suffix: str, exc: BaseException) -> None:
 
     def partial(target) -> None:
         with open(target, "w", encoding="utf-8") as fh:
-            fh.write("partial " * 100)
+            fh.write("p" * size)
         raise exc
 
     if suffix in ex.MESH_FORMATS:
         def writer(mesh, fh, *args):
-            fh.write("v 0 0 0\n" * 100)
+            fh.write("v" * size)
             fh.flush()
             raise exc
         monkeypatch.setattr(ex, f"_write_{suffix[1:]}", writer)
@@ -848,30 +849,36 @@ def _log(record: dict) -> None:
             fh.write(json.dumps({"module": "file_guards", **record}) + "\n")
 
 
-def _bad_values(rng: np.random.Generator, f: h5py.File, shape: tuple) -> list:
+def _bad_values(rng: np.random.Generator, f: h5py.File, shape: tuple,
+                reference: str = "fields/s") -> list:
     n = int(np.prod(shape)) if shape else 1
     nan = np.full(shape, 1.0)
     nan.flat[int(rng.integers(n))] = rng.choice([np.nan, np.inf, -np.inf])
     text = np.array(["x"] * max(n, 1), dtype=h5py.string_dtype())
     return [nan, np.zeros(shape[:1]), np.zeros((*shape, 2)), text,
-            np.zeros(shape, dtype="complex128"), f["fields/s"].ref, "text", np.inf, np.nan,
+            np.zeros(shape, dtype="complex128"), f[reference].ref, "text", np.inf, np.nan,
             -1.0, 1e300, np.zeros(shape, dtype=[("a", "f8")]) if shape else b"\xff\xfe",
             h5py.SoftLink("/nowhere"), h5py.ExternalLink("other.h5", "/x"), "huge"]
 
 
-def _random_damage(rng: np.random.Generator, path: Path) -> str:
-    """Replace one dataset or attribute of the file with a value of the wrong kind."""
+def _random_damage(rng: np.random.Generator, path: Path, within: str = "") -> str:
+    """Replace one dataset or attribute of the file (under the group ``within``, "" the
+    whole file) with a value of the wrong kind."""
     with h5py.File(path, "r+") as f:
         datasets, attributes = [], []
-        f.visititems(lambda name, obj: datasets.append(name)
-                     if isinstance(obj, h5py.Dataset) else None)
-        for name in ["", *[n for n in f if isinstance(f[n], h5py.Group)], "baseline/energy",
-                     "left", "right"]:
-            attributes += [(name, key) for key in (f[name] if name else f).attrs]
+        top = f[within] if within else f
+        top.visititems(lambda name, obj: datasets.append(f"{within}/{name}".lstrip("/"))
+                       if isinstance(obj, h5py.Dataset) else None)
+        groups = [within] if within else ["", *[n for n in f if isinstance(f[n], h5py.Group)],
+                                          *[g for g in ("baseline/energy", "left", "right")
+                                            if g in f]]
+        for name in groups:
+            attributes += [(name, key) for key in (f[name] if name else f).attrs
+                           if key not in ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST")]
         if rng.random() < 0.6:
             name = datasets[int(rng.integers(len(datasets)))]
             shape = f[name].shape
-            value = _bad_values(rng, f, shape)[int(rng.integers(15))]
+            value = _bad_values(rng, f, shape, datasets[0])[int(rng.integers(15))]
             del f[name]
             if isinstance(value, str) and value == "huge":
                 f.create_dataset(name, shape=(10**11,), dtype="f8", chunks=(4096,))
@@ -882,7 +889,7 @@ def _random_damage(rng: np.random.Generator, path: Path) -> str:
         target = (f[group] if group else f).attrs
         if key in ("format", "format_version"):
             key = "name"
-        value = _bad_values(rng, f, ())[int(rng.integers(11))]
+        value = _bad_values(rng, f, (), datasets[0])[int(rng.integers(11))]
         target[key] = value
         return f"attribute {group}/{key}: {value!r}"[:120]
 
@@ -925,3 +932,110 @@ def test_random_damage_is_refused_or_read_whole(tmp_path, synthetic_quarter_circ
         path.unlink()
     _log(counts)
     assert counts["damaged_refused"] > 0
+
+
+def test_random_damage_of_curve_is_refused_or_read_whole(tmp_path, drawn):
+    """The same for one random name of ``/curve``: refused, or read with every number of
+    the curve finite and its points (k, 2)."""
+    rng = np.random.default_rng(SEED + 4)
+    counts = {"damaged_curve_files": 0, "damaged_curve_refused": 0, "damaged_curve_read": 0}
+    for trial in range(20 * SCALE):
+        path = tmp_path / f"c{trial}.h5"
+        shutil.copy(drawn, path)
+        what = _random_damage(rng, path, within="curve")
+        counts["damaged_curve_files"] += 1
+        try:
+            curve = read_result(path).curve
+        except ResultFileError:
+            counts["damaged_curve_refused"] += 1
+        else:
+            counts["damaged_curve_read"] += 1
+            assert curve.points.ndim == 2 and curve.points.shape[1] == 2, what
+            assert np.isfinite(curve.points).all() and np.isfinite(curve.unit), what
+            assert all(np.isfinite(v) for v in curve.fit.values()
+                       if not isinstance(v, str)), what
+        path.unlink()
+    _log(counts)
+    assert counts["damaged_curve_refused"] > 0
+
+
+def test_random_damage_of_a_sweep_summary_is_refused_or_read_whole(tmp_path, sweep_h5):
+    """One random dataset or attribute of a real ``sweep.h5`` replaced by a value of the
+    wrong kind: ``read_sweep`` refuses it (``ValueError``) or reads arrays of the sweep's
+    shape without an infinite number; ``info --json`` exits 2 with one line or prints
+    JSON; every fifth file also goes through ``plot-sweep`` (exit 0 or 2, one line)."""
+    from foldopt.sweep import read_sweep
+
+    rng = np.random.default_rng(SEED + 10)
+    counts = {"damaged_sweep_files": 0, "damaged_sweep_refused": 0, "damaged_sweep_read": 0}
+    for trial in range(20 * SCALE):
+        path = tmp_path / f"s{trial}" / "sweep.h5"
+        path.parent.mkdir()
+        shutil.copy(sweep_h5, path)
+        what = _random_damage(rng, path)
+        counts["damaged_sweep_files"] += 1
+        try:
+            data = read_sweep(path)
+        except ValueError:
+            counts["damaged_sweep_refused"] += 1
+        else:
+            counts["damaged_sweep_read"] += 1
+            shape = data.arrays["status"].shape
+            for name, array in data.arrays.items():
+                assert array.shape[:len(shape)] == shape, (what, name)
+                if array.dtype.kind == "f":
+                    assert not np.isinf(array).any(), (what, name)
+        done = cli("info", "--json", path)
+        assert done.exit_code in (0, 2), (what, done.output[-2000:])
+        if done.exit_code == 0:
+            _no_nan_json(done.output)
+        else:
+            refused(done)
+        if trial % 5 == 0:
+            done = cli("plot-sweep", path, "--out", path.parent / "figures")
+            assert done.exit_code in (0, 2), (what, done.output[-2000:])
+            if done.exit_code == 2:
+                refused(done)
+        shutil.rmtree(path.parent)
+    _log(counts)
+    assert counts["damaged_sweep_refused"] > 0
+
+
+def test_exports_failing_at_random_leave_nothing(tmp_path, monkeypatch, good, pattern_h5):
+    """Random exports (one to four files of a random kind, of one crease or a pattern),
+    one of them failing after a random number of bytes with a full disk or Ctrl-C: no
+    new file, no temporary, the files already there unchanged."""
+    rng = np.random.default_rng(SEED + 1)
+    counts = {"exports_failed_at_random": 0}
+    kinds = {"one": [("--mesh", ".obj"), ("--mesh", ".stl"), ("--mesh", ".ply"),
+                     ("--pattern", ".svg"), ("--dxf", ".dxf"), ("--fold", ".fold")],
+             "pattern": [("--mesh", ".obj"), ("--mesh", ".ply"), ("--pattern", ".svg"),
+                         ("--fold", ".fold")]}
+    for trial in range(8 * SCALE):
+        which = "one" if trial % 2 == 0 else "pattern"
+        chosen = {}
+        for _ in range(int(rng.integers(1, 5))):
+            option, suffix = kinds[which][int(rng.integers(len(kinds[which])))]
+            chosen[option] = suffix  # an option once
+        failing = list(chosen.values())[int(rng.integers(len(chosen)))]
+        size = int(rng.integers(1, 5000))
+        error = _Stop(28, "No space left on device") if rng.random() < 0.5 else \
+            KeyboardInterrupt()
+        folder = tmp_path / f"e{trial}"
+        folder.mkdir()
+        old = {}
+        for option, suffix in chosen.items():
+            if rng.random() < 0.3:  # a file of the user there already
+                name = f"{option[2:]}{suffix}"
+                (folder / name).write_bytes(f"old {name}".encode())
+                old[name] = f"old {name}".encode()
+        with monkeypatch.context() as m:
+            _fail_mid_write(m, failing, error, size)
+            done = cli("export", good if which == "one" else pattern_h5,
+                       *[x for option, suffix in chosen.items()
+                         for x in (option, folder / f"{option[2:]}{suffix}")])
+        assert done.exit_code in (2, 130), done.output
+        assert "Traceback" not in done.output
+        assert {p.name: p.read_bytes() for p in folder.iterdir()} == old, (chosen, failing)
+        counts["exports_failed_at_random"] += 1
+    _log(counts)
