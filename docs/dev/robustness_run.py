@@ -8,8 +8,10 @@ Runs ``tests/test_fuzz.py``, ``tests/test_robustness.py``, ``tests/test_faults.p
 ``FOLDOPT_ROBUSTNESS_SCALE`` set (hypothesis ``max_examples``, the number of kills and
 of randomly damaged result files are multiplied by it, hypothesis is not
 derandomized; the path hazards, damaged-file classes and solver guards are run
-as listed), collects the counts they log, and prints the figures for
-``docs/dev/robustness.md``: inputs tried, faults injected, crashes, results lost.
+as listed; randomly damaged sweep summaries and ``/curve`` groups, exports failing
+mid-write and commands sent Ctrl-C at a random moment are multiplied too),
+collects the counts they log, and prints the figures for ``docs/dev/robustness.md``:
+inputs tried, faults injected, crashes, results lost.
 A crash is a test failure other than the expected (xfail) known bugs.
 """
 
@@ -80,8 +82,14 @@ def main() -> int:
     print(f"| faults: damaged / flipped-byte result files | {totals['flipped_byte_files']} |")
     print(f"| faults: result files with one random wrong-kind value | "
           f"{totals['damaged_result_files']} |")
-    print(f"| **faults injected** | **{totals['faults_injected'] + totals['damaged_result_files']}"
-          "** |")
+    print(f"| faults: `sweep.h5` files with one random wrong-kind value | "
+          f"{totals['damaged_sweep_files']} |")
+    print(f"| faults: `/curve` groups with one random wrong-kind value | "
+          f"{totals['damaged_curve_files']} |")
+    injected = sum(totals[k] for k in ("faults_injected", "damaged_result_files",
+                                       "damaged_sweep_files", "damaged_curve_files",
+                                       "exports_failed_at_random", "interrupted_commands"))
+    print(f"| **faults injected** | **{injected}** |")
     print(f"| solve runs checked after a kill | {totals['solve_runs_checked']} |")
     print(f"| sweep runs checked after kills | {totals['sweep_runs_checked']} |")
     print(f"| hostile sweep folders checked | {totals['sweep_folders_checked']} |")
@@ -95,6 +103,14 @@ def main() -> int:
           f"{totals['damaged_refused']} / {totals['damaged_read']} |")
     print(f"| wrong-kind files also checked through `info --json` | "
           f"{totals['damaged_cli_checked']} |")
+    print(f"| wrong-kind `sweep.h5` files refused / read (no infinite number) | "
+          f"{totals['damaged_sweep_refused']} / {totals['damaged_sweep_read']} |")
+    print(f"| wrong-kind `/curve` groups refused / read (every number finite) | "
+          f"{totals['damaged_curve_refused']} / {totals['damaged_curve_read']} |")
+    print(f"| exports failed mid-write at random (nothing left, old files kept) | "
+          f"{totals['exports_failed_at_random']} |")
+    print(f"| commands sent Ctrl-C at a random moment: interrupted / already done | "
+          f"{totals['interrupted_commands']} / {totals['interrupts_after_the_end']} |")
     print(f"| **crashes** (failing test files) | **{crashes}** |")
     print(f"| **results lost** | **{totals['results_lost']}** |")
     print(f"| **files of the user lost or changed** | **{totals['user_files_lost']}** |")
