@@ -200,15 +200,23 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     tmp = new_file(path)
     try:
         yield tmp
-        _sync(tmp)
-        pending = _PENDING.get()
-        if pending is None:
-            os.replace(tmp, path)
-        else:
-            pending.append((tmp, path))
+        place(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def place(tmp: str | os.PathLike, path: str | os.PathLike) -> None:
+    """Rename the finished temporary ``tmp`` (:func:`new_file`, written whole, by this
+    process or a worker) onto ``path``: now, or at the end of the enclosing
+    :func:`written_together` block (whose list of renames lives in this process only)."""
+    tmp, path = Path(tmp), Path(path)
+    _sync(tmp)
+    pending = _PENDING.get()
+    if pending is None:
+        os.replace(tmp, path)
+    else:
+        pending.append((tmp, path))
 
 
 def _backup(path: Path) -> Path | None:

@@ -514,25 +514,25 @@ def test_ctrl_c_in_any_command_is_one_line_and_exit_130(tmp_path, monkeypatch, g
     assert files(out) == set()
 
 
-def test_ctrl_c_between_two_figures_leaves_none(tmp_path, monkeypatch, good):
-    """Ctrl-C while ``plot`` saves its second figure: not the first one either."""
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_ctrl_c_while_a_figure_is_saved_leaves_none(tmp_path, monkeypatch, good, jobs):
+    """Ctrl-C while ``plot`` saves its rulings figure (in one process, or in one of two
+    worker processes): none of the figures is left, nor a temporary."""
     from matplotlib.figure import Figure
 
-    real, calls = Figure.savefig, []
+    real = Figure.savefig
 
     def savefig(self, target, *args, **kwargs):
-        calls.append(target)
-        if len(calls) == 2:
+        if "_rulings" in str(target):
             with open(target, "wb") as fh:
                 fh.write(b"half a png")
             raise KeyboardInterrupt
         return real(self, target, *args, **kwargs)
 
     monkeypatch.setattr(Figure, "savefig", savefig)
-    done = cli("plot", good, "--out", tmp_path / "figures")
+    done = cli("plot", good, "--out", tmp_path / "figures", "--jobs", jobs)
     assert done.exit_code == 130, done.output
     _one_interrupted_line(done.output)
-    assert len(calls) == 2
     assert not list((tmp_path / "figures").iterdir())
 
 
