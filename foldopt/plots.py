@@ -41,6 +41,7 @@ from matplotlib.transforms import offset_copy
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from foldopt.export import _planar_map, _side_layout, sheet_loops
+from foldopt.paths import atomic_path, new_file, place
 from foldopt.result import (
     FLAT,
     SIDES,
@@ -970,7 +971,8 @@ COMPARE = {
 
 
 def _save(fig: Figure, path: Path, fmt: str, dpi: int) -> Path:
-    fig.savefig(path, format=fmt, dpi=dpi)
+    with atomic_path(path) as tmp:  # whole or not there (a failure, Ctrl-C)
+        fig.savefig(tmp, format=fmt, dpi=dpi)
     return path
 
 
@@ -984,8 +986,17 @@ _JOBS: list[tuple] = []
 
 
 def _draw(k: int) -> Path:
+    """Figure ``k`` of :data:`_JOBS`, in a worker: written whole to a temporary beside
+    its file, whose name goes back to the parent, which renames it into place
+    (:func:`foldopt.paths.place`: at once, or with the command's other files)."""
     draw, args, path, fmt, dpi = _JOBS[k]
-    return _save(draw(*args), path, fmt, dpi)
+    tmp = new_file(path)
+    try:
+        draw(*args).savefig(tmp, format=fmt, dpi=dpi)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp
 
 
 def plot_jobs(count: int) -> int:
@@ -1016,16 +1027,23 @@ def _draw_all(jobs: list[tuple], fmt: str, dpi: int, processes: int | None) -> l
 
     order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 3))
     _JOBS = [(jobs[k][1], jobs[k][2], jobs[k][3], fmt, dpi) for k in order]
+    futures: list = []
+    pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork"))
     try:
-        with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork")
-                                 ) as pool:
-            done = list(pool.map(_draw, range(len(order))))
+        futures = [pool.submit(_draw, k) for k in range(len(order))]
+        temps = [future.result() for future in futures]
+        for k, tmp in zip(order, temps, strict=True):
+            place(tmp, jobs[k][3])
+    except BaseException:  # a figure failed, or Ctrl-C: no temporary of a worker is left
+        pool.shutdown(wait=True, cancel_futures=True)
+        for future in futures:
+            if future.done() and not future.cancelled() and future.exception() is None:
+                future.result().unlink(missing_ok=True)
+        raise
     finally:
+        pool.shutdown(wait=True)
         _JOBS = []
-    out: list[Path] = [Path()] * len(jobs)
-    for k, path in zip(order, done, strict=True):
-        out[k] = path
-    return out
+    return [path for _, _, _, path in jobs]
 
 
 def _selected(figures: Sequence[str] | None, known: dict) -> list[str]:

@@ -39,7 +39,6 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import secrets
 from collections.abc import Iterator
 from datetime import datetime, timezone
 from pathlib import Path
@@ -51,6 +50,7 @@ import scipy
 from foldopt import __version__, h5format, paths
 from foldopt.conventions import EXIT_EDGE
 from foldopt.convergence import DegreeStudy
+from foldopt.paths import atomic_path
 from foldopt.result import (
     Configuration,
     CreaseResult,
@@ -161,45 +161,6 @@ def _write_strips(parent: h5py.Group, result: Result) -> None:
         g.create_dataset("exit_s", data=exit_s)
 
 
-def _new_file(folder: Path, *, prefix: str, suffix: str) -> str:
-    """Create a new empty file in ``folder`` with the permissions of any new file.
-
-    ``tempfile.mkstemp`` makes its files private (mode 0600) whatever the umask, and
-    renamed into place they would stay so: results in a shared folder could not be
-    read by colleagues. Opened with mode 0666, the umask applies as for any file the
-    user creates (0644 under the usual umask 022).
-    """
-    for _ in range(100):
-        name = folder / f"{prefix}{secrets.token_hex(6)}{suffix}"
-        try:
-            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        os.close(fd)
-        return str(name)
-    raise FileExistsError(f"no free temporary file name in {folder}")
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """A temporary file next to ``path``, renamed onto it if the block succeeds.
-
-    The file at ``path`` is either the old one or the whole new one: on any
-    failure (or interrupt) the temporary file is removed and the exception
-    propagates.
-    """
-    path = Path(path)
-    tmp = _new_file(path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        yield Path(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 @contextlib.contextmanager
 def atomic_hdf5(path: str | os.PathLike) -> Iterator[h5py.File]:
     """An HDF5 file built in memory, written to ``path`` atomically if the block succeeds.
@@ -301,12 +262,7 @@ def write_result(result: Result, path: str | os.PathLike) -> Path:
     return path
 
 
-def _str(value) -> str:
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if not isinstance(value, (str, bytes)):
-        raise TypeError(f"a text attribute holds {type(value).__name__}, not text")
-    return value.decode() if isinstance(value, bytes) else str(value)
+_str = h5format.string
 
 
 #: trailing shape of each array after its one row per grid point (none: 1-D)
@@ -316,29 +272,9 @@ _TRAILING = {"crease_xy": (2,), "crease_xyz": (3,), "frame_xyz": (3, 3), "exit_x
 _INTEGER = {"exit_through"}
 #: arrays that may hold +-inf (never NaN): v0 is infinite where the rulings are parallel
 _MAY_BE_INFINITE = {"v0"}
-#: the most elements one array of a result may declare (the spec allows 100,001 grid
-#: points; a frame array is 9 per point): a damaged file cannot make the reader allocate
-#: gigabytes
-MAX_ELEMENTS = 10_000_000
-
-
-def _member(group: h5py.Group, path: str):
-    """The object at ``path`` under ``group``, each step a hard link inside the file.
-
-    A foldopt result holds its data itself: a soft or external link (which h5py would
-    follow into another file, a FIFO, ...) is refused before it is followed.
-    """
-    obj = group
-    for part in path.split("/"):
-        link = obj.get(part, getlink=True)
-        if link is None:
-            raise KeyError(f"{path} is missing")
-        if not isinstance(link, h5py.HardLink):
-            kind = "to another file" if isinstance(link, h5py.ExternalLink) else "(soft)"
-            raise ValueError(f"{path} is a link {kind}; a foldopt result holds its data "
-                             "itself")
-        obj = obj[part]
-    return obj
+#: the most elements one array of a result may declare (:data:`h5format.MAX_ELEMENTS`)
+MAX_ELEMENTS = h5format.MAX_ELEMENTS
+_member = h5format.member
 
 
 def _array(group: h5py.Group, path: str, *, rows: int | None = None,
@@ -346,26 +282,10 @@ def _array(group: h5py.Group, path: str, *, rows: int | None = None,
     """The numeric dataset at ``path``, checked before it is read: stored in the file
     (not virtual, no external storage), numeric, of a bounded size, with ``rows`` rows
     and its trailing shape (:data:`_TRAILING`); without ``rows``, ``ndim`` dimensions."""
-    obj = _member(group, path)
     name = path.rsplit("/", 1)[-1]
-    if not isinstance(obj, h5py.Dataset):
-        raise TypeError(f"{path} is a {type(obj).__name__}, not a dataset")
-    if obj.is_virtual or obj.external:
-        raise ValueError(f"{path} is stored outside the file (a virtual dataset or external "
-                         "storage); a foldopt result holds its data itself")
-    kinds = "iu" if name in _INTEGER else "fiu"
-    if obj.dtype.kind not in kinds:
-        raise TypeError(f"{path} holds {obj.dtype} data, not numbers")
-    shape = obj.shape or ()
-    if obj.size is None or obj.size > MAX_ELEMENTS:
-        raise ValueError(f"{path} declares {obj.size} elements, more than a result holds "
-                         f"({MAX_ELEMENTS})")
-    expected = None if rows is None else (rows, *_TRAILING.get(name, ()))
-    if expected is not None and shape != expected:
-        raise ValueError(f"{path} has shape {shape}, expected {expected}")
-    if rows is None and len(shape) != ndim:
-        raise ValueError(f"{path} has shape {shape}, expected a {ndim}-D array")
-    return obj[()]
+    return h5format.dataset(group, path, kinds="iu" if name in _INTEGER else "fiu",
+                            shape=None if rows is None else (rows, *_TRAILING.get(name, ())),
+                            ndim=ndim if rows is None else None)
 
 
 def _finite(array: np.ndarray, path: str) -> np.ndarray:
@@ -376,27 +296,8 @@ def _finite(array: np.ndarray, path: str) -> np.ndarray:
     return array
 
 
-def _number(attrs, key: str, where: str = "") -> float:
-    """A finite real number attribute (a reference, text or array is refused)."""
-    value = attrs[key]
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                     np.floating)):
-        raise TypeError(f"{where}{key} is {type(value).__name__}, not a number")
-    if not np.isfinite(value):
-        raise ValueError(f"{where}{key} is {value}, not finite")
-    return float(value)
-
-
-def _flag(attrs, key: str, default: bool) -> bool:
-    """A boolean attribute (``closed``); a number, text or reference is refused."""
-    value = attrs.get(key, default)
-    if isinstance(value, np.ndarray) and value.shape == ():
-        value = value[()]
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{key} is {type(value).__name__}, not a bool")
-    return bool(value)
+_number = h5format.number
+_flag = h5format.flag
 
 
 def _count(attrs, key: str, where: str = "") -> int:
@@ -500,18 +401,35 @@ def _write_curve(group: h5py.Group, curve: DrawnCurve) -> None:
 
 
 def _read_curve(f: h5py.File) -> DrawnCurve | None:
-    """``/curve``, or None (an expression crease, or a file before format 1.6)."""
-    if "curve" not in f:
+    """``/curve``, or None (an expression crease, or a file before format 1.6); every
+    attribute of its type (text, a finite number, a bool, a count), ``unit`` positive,
+    ``smoothing`` a number or NaN (none given), ``points`` (k, 2) finite, k >= 2."""
+    if not h5format.has(f, "curve"):
         return None
     g = _member(f, "curve")
+    if not isinstance(g, h5py.Group):
+        raise TypeError(f"curve is a {type(g).__name__}, not a group")
     a = g.attrs
-    smoothing = float(a["smoothing"])
-    fit = {key: (_str(a[f"fit_{key}"]) if kind is str else kind(a[f"fit_{key}"]))
-           for key, kind in _FIT_KEYS.items()}
+    for key in ("file", "source", "element", "unit", "smoothing",
+                *(f"fit_{key}" for key in _FIT_KEYS)):
+        if key not in a:
+            raise KeyError(f"curve/{key} is missing")
+    unit = _number(a, "unit", "curve/")
+    if unit <= 0:
+        raise ValueError(f"curve/unit is {unit}, not a positive length")
+    smoothing = a["smoothing"]
+    if not (isinstance(smoothing, (float, np.floating)) and np.isnan(smoothing)):
+        smoothing = _number(a, "smoothing", "curve/")
+    readers = {str: lambda k: _str(a[k]), bool: lambda k: _flag(a, k, False),
+               int: lambda k: _count(a, k, "curve/"), float: lambda k: _number(a, k, "curve/")}
+    fit = {key: readers[kind](f"fit_{key}") for key, kind in _FIT_KEYS.items()}
+    points = _finite(_array(f, "curve/points", ndim=2), "curve/points")
+    if points.shape[1] != 2 or points.shape[0] < 2:
+        raise ValueError(f"curve/points has shape {points.shape}, expected (k, 2) with k >= 2")
     return DrawnCurve(file=_str(a["file"]), source=_str(a["source"]),
-                      element=_str(a["element"]) or None, unit=float(a["unit"]),
-                      smoothing=None if np.isnan(smoothing) else smoothing, fit=fit,
-                      points=_finite(_array(f, "curve/points", ndim=2), "curve/points"))
+                      element=_str(a["element"]) or None, unit=unit,
+                      smoothing=None if np.isnan(smoothing) else float(smoothing), fit=fit,
+                      points=points)
 
 
 def _read_degree(f: h5py.File) -> DegreeStudy | None:
