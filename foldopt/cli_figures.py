@@ -68,7 +68,7 @@ def plot(
     if fmt not in ("png", "svg", "pdf"):
         raise fail(f"--format {fmt!r}: use png, svg or pdf")
     from foldopt.paths import written_together
-    from foldopt.plots import plot_files
+    from foldopt.plots import FigureError, plot_files
 
     try:
         with written_together():  # every figure, or none
@@ -78,6 +78,8 @@ def plot(
         raise fail(str(exc)) from None
     except ValueError as exc:
         raise fail(str(exc)) from None
+    except FigureError as exc:
+        raise fail(f"could not draw {exc}; no figure written") from None
     except OSError as exc:
         raise fail(f"could not write the figures ({exc.strerror or exc})") from None
     for path in written:

@@ -22,6 +22,7 @@ labelled by what differs between them (:func:`run_labels`).
 
 from __future__ import annotations
 
+import glob
 import math
 import os
 from collections.abc import Iterable, Sequence
@@ -41,7 +42,7 @@ from matplotlib.transforms import offset_copy
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from foldopt.export import _planar_map, _side_layout, sheet_loops
-from foldopt.paths import atomic_path, new_file, place
+from foldopt.paths import TEMPORARY, atomic_path, new_file, place
 from foldopt.result import (
     FLAT,
     SIDES,
@@ -993,10 +994,23 @@ def _draw(k: int) -> Path:
     tmp = new_file(path)
     try:
         draw(*args).savefig(tmp, format=fmt, dpi=dpi)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        if isinstance(exc, Exception):  # which figure, for the message in the parent
+            raise FigureError(f"{path.name}: {type(exc).__name__}: {exc}") from None
         raise
     return tmp
+
+
+class FigureError(RuntimeError):
+    """A figure could not be drawn (``foldopt plot`` says which, and writes none)."""
+
+
+def _quiet_worker() -> None:
+    """A drawing process leaves Ctrl-C to the parent (which stops every worker)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def plot_jobs(count: int) -> int:
@@ -1019,26 +1033,49 @@ def _draw_all(jobs: list[tuple], fmt: str, dpi: int, processes: int | None) -> l
     """Draw and write every ``(name, draw, args, path)`` of ``jobs`` (in ``processes``
     processes; None: :func:`plot_jobs`); the paths in the order of ``jobs``."""
     global _JOBS
-    processes = plot_jobs(len(jobs)) if processes is None else min(processes, len(jobs))
+    # explicit or not, more than one only where processes start by fork (Linux)
+    processes = min(plot_jobs(len(jobs)) if processes is None else processes,
+                    plot_jobs(len(jobs)))
     if processes <= 1:
-        return [_save(draw(*args), path, fmt, dpi) for _, draw, args, path in jobs]
+        written = []
+        for _, draw, args, path in jobs:
+            try:
+                fig = draw(*args)
+            except Exception as exc:
+                raise FigureError(f"{path.name}: {type(exc).__name__}: {exc}") from None
+            written.append(_save(fig, path, fmt, dpi))
+        return written
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
     order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 3))
     _JOBS = [(jobs[k][1], jobs[k][2], jobs[k][3], fmt, dpi) for k in order]
     futures: list = []
-    pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork"))
+    pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_quiet_worker)
     try:
         futures = [pool.submit(_draw, k) for k in range(len(order))]
         temps = [future.result() for future in futures]
         for k, tmp in zip(order, temps, strict=True):
             place(tmp, jobs[k][3])
-    except BaseException:  # a figure failed, or Ctrl-C: no temporary of a worker is left
+    except BaseException as exc:  # a figure failed, or Ctrl-C: no worker's temporary left
+        for future in futures:
+            future.cancel()
+        workers = list(getattr(pool, "_processes", {}).values())
+        if isinstance(exc, KeyboardInterrupt):  # stop drawing now, not after the figure
+            for process in workers:
+                process.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
         for future in futures:
             if future.done() and not future.cancelled() and future.exception() is None:
                 future.result().unlink(missing_ok=True)
+        for _, _, _, path in jobs:  # a terminated worker's temporary
+            for left in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+                if TEMPORARY.fullmatch(left.name) and len(left.name) == len(path.name) + 18:
+                    left.unlink(missing_ok=True)
+        if isinstance(exc, BrokenProcessPool):
+            raise FigureError(f"a drawing process died ({exc}); try --jobs 1") from None
         raise
     finally:
         pool.shutdown(wait=True)
@@ -1078,11 +1115,13 @@ def plot_results(
     dpi: int = 150,
     figures: Sequence[str] | None = None,
     each: bool = False,
-    processes: int | None = None,
+    processes: int | None = 1,
 ) -> list[Path]:
     """Write the figures of one result (``<stem>_<figure>.<fmt>``) or the overlays of
     several (``<overlay_stem(stems)>_<figure>.<fmt>``, labelled by :func:`run_labels`),
-    drawn side by side in ``processes`` processes (None: :func:`plot_jobs`).
+    drawn side by side in ``processes`` processes (None: :func:`plot_jobs`, as
+    ``foldopt plot`` does; forked processes, so not from a threaded program such as a
+    notebook kernel). Raises :class:`FigureError` naming a figure that cannot be drawn.
 
     ``figures`` selects by name (:data:`FIGURES`; default all). With several results
     only the overlays (:data:`COMPARE_FIGURES`) are drawn, plus each result's own
@@ -1130,7 +1169,7 @@ def plot_files(
     dpi: int = 150,
     figures: Sequence[str] | None = None,
     each: bool = False,
-    processes: int | None = None,
+    processes: int | None = 1,
 ) -> list[Path]:
     """Read result files and write their figures; return the paths written.
 

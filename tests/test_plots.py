@@ -141,9 +141,19 @@ def test_figures_drawn_side_by_side_are_the_same_files(tmp_path, synthetic_quart
         raise RuntimeError("this figure cannot be drawn")
 
     monkeypatch.setitem(plots.SINGLE, "deviation", broken)
-    with pytest.raises(RuntimeError, match="cannot be drawn"):
+    with pytest.raises(plots.FigureError, match=r"quarter_deviation\.png: .*cannot be drawn"):
         plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "bad", dpi=DPI,
                          processes=2)
+    # the command: one line naming the figure, exit 2, and no figure at all
+    from foldopt.cli import app
+
+    for jobs in ("1", "2"):
+        out = tmp_path / f"cli{jobs}"
+        res = CliRunner().invoke(app, ["plot", str(synthetic_quarter_circle_h5),
+                                       "--out", str(out), "--jobs", jobs])
+        assert res.exit_code == 2, res.output
+        assert "could not draw quarter_deviation.png" in res.output
+        assert not out.exists() or not list(out.iterdir())
 
 
 def test_plot_files_default_folder_and_overlay(tmp_path, synthetic_quarter_circle):
