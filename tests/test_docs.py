@@ -124,3 +124,19 @@ def test_reproduce_paper_leaves_tracked_files_alone_unless_asked(update, tmp_pat
     else:
         assert not touched and not written
     assert (tmp_path / "runs" / "paper" / "comparison.md").is_file()
+
+
+def test_multi_crease_study_page_is_complete():
+    """docs/multi-crease.md names the command that makes it, every figure it shows
+    exists, and every table the script writes into it is filled in."""
+    text = (ROOT / "docs" / "multi-crease.md").read_text()
+    assert "python docs/multi_crease_study.py --quick" in text
+    assert (ROOT / "docs" / "multi_crease_study.py").exists()
+    figures = re.findall(r"\]\((multi-crease/[^)]+\.png)\)", text)
+    assert figures
+    for fig in figures:
+        assert (ROOT / "docs" / fig).is_file(), fig
+    tables = re.findall(r"<!-- table:([\w-]+) -->\n(.*?)\n<!-- /table -->", text, re.S)
+    assert len(tables) >= 5
+    for name, body in tables:
+        assert body.startswith("| "), name
