@@ -102,6 +102,9 @@ def hat(count: int, time_limit: float) -> dict:
     m = load("bauhaus_hat.yaml")
     m["creases"]["count"] = count
     m["creases"].pop("assignment", None)
+    # the bands of the study: 0.1 inside the first circle and outside the last (the
+    # shipped config now has a 0.05 outer band, with which 4 circles converge)
+    m["sheet"] = {"width": 0.1}
     m["solver"] = {"time_limit": time_limit}
     return m
 
