@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -34,9 +33,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 from matplotlib.collections import LineCollection
+from study_cases import Case, solve  # beside this script
 
-from foldopt.optimize import InfeasibleStartError
-from foldopt.pipeline import run
 from foldopt.result import Result
 from foldopt.spec import parse_spec
 
@@ -51,33 +49,8 @@ WIDTHS = [0.05, 0.1, 0.2, 0.3]
 LOBES = [2, 3, 4]
 
 
-@dataclass
-class Case:
-    """One solve: its label, what it changed, its result (None: it failed) and why."""
-
-    label: str
-    result: Result | None
-    seconds: float
-    error: str = ""
-
-
 def base_mapping() -> dict:
     return yaml.safe_load(BASE_SPEC.read_text())
-
-
-def solve(label: str, mapping: dict, base_dir: Path = ROOT / "configs") -> Case:
-    spec = parse_spec(mapping, default_name=label, base_dir=base_dir)
-    t = time.perf_counter()
-    try:
-        result = run(spec)
-    except InfeasibleStartError as exc:
-        case = Case(label, None, time.perf_counter() - t, str(exc))
-        print(f"  {label}: FAILED after {case.seconds:.0f} s: {case.error}", flush=True)
-        return case
-    case = Case(label, result, time.perf_counter() - t)
-    print(f"  {label}: {result.status}, E = {result.energy.total:.4f} "
-          f"({case.seconds:.0f} s)", flush=True)
-    return case
 
 
 def circle(K: float = 100, gamma0: str = "pi/2", width: float = 0.2, lobes: int = 2) -> dict:

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import re
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -34,13 +33,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import yaml
+from study_cases import Case, solve  # beside this script
 
 from foldopt.export_pattern import MV_COLORS, build_pattern_mesh
-from foldopt.optimize import InfeasibleStartError
-from foldopt.pipeline import run
 from foldopt.plots_pattern import crease_fields_figure, pattern_figure, pattern_folded_figure
 from foldopt.result import Result, crease_rows, pattern_creases
-from foldopt.spec import parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "multi-crease"
@@ -56,37 +53,8 @@ PLEAT_TIME_LIMIT = 240.0
 HAT_TIME_LIMIT = {True: 150.0, False: 600.0}
 
 
-@dataclass
-class Case:
-    """One solve: its label, its result (None: it failed) and why, and its wall time."""
-
-    label: str
-    result: Result | None
-    seconds: float
-    error: str = ""
-
-    @property
-    def converged(self) -> bool:
-        return self.result is not None and self.result.converged
-
-
 def load(name: str) -> dict:
     return yaml.safe_load((ROOT / "configs" / name).read_text())
-
-
-def solve(label: str, mapping: dict) -> Case:
-    spec = parse_spec(mapping, default_name=label, base_dir=ROOT / "configs")
-    t = time.perf_counter()
-    try:
-        result = run(spec)
-    except InfeasibleStartError as exc:
-        case = Case(label, None, time.perf_counter() - t, str(exc))
-        print(f"  {label}: FAILED after {case.seconds:.0f} s: {case.error}", flush=True)
-        return case
-    case = Case(label, result, time.perf_counter() - t)
-    print(f"  {label}: {result.status}, E = {result.energy.total:.4f} ({case.seconds:.0f} s;"
-          f" {result.optimizer.message})", flush=True)
-    return case
 
 
 def pleat(count: int = 3, K: float = 50, gamma0: str = "pi/2") -> dict:
