@@ -31,9 +31,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import study_cases  # beside this script
 import yaml
 from matplotlib.collections import LineCollection
-from study_cases import Case, solve  # beside this script
+from study_cases import Case, solve
 
 from foldopt.result import Result
 from foldopt.spec import parse_spec
@@ -339,12 +340,7 @@ def shapes_figure(cases: list[Case], flats: list[tuple[np.ndarray, np.ndarray]])
 
 
 def save(fig, name: str) -> Path:
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / name
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    print(f"wrote {path.relative_to(ROOT)}", flush=True)
-    return path
+    return study_cases.save(fig, OUT / name)
 
 
 def mild_bean(path: Path, amplitude: float = 0.15, points: int = 240) -> Path:

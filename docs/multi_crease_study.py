@@ -32,8 +32,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import study_cases  # beside this script
 import yaml
-from study_cases import Case, solve  # beside this script
+from study_cases import Case, solve
 
 from foldopt.export_pattern import MV_COLORS, build_pattern_mesh
 from foldopt.plots_pattern import crease_fields_figure, pattern_figure, pattern_folded_figure
@@ -269,12 +270,7 @@ def write_tables() -> None:
 # -- figures --------------------------------------------------------------------------
 
 def save(fig, name: str) -> Path:
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / name
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    print(f"wrote {path.relative_to(ROOT)}", flush=True)
-    return path
+    return study_cases.save(fig, OUT / name)
 
 
 def angles_figure(cases: list[Case], labels: list[str], title: str, name: str) -> Path:

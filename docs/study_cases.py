@@ -1,5 +1,5 @@
 """What the study scripts (``closed_creases_study.py``, ``multi_crease_study.py``) share:
-one solve of a spec mapping, timed, with its result or why it failed."""
+one solve of a spec mapping, timed, with its result or why it failed; a figure saved."""
 
 from __future__ import annotations
 
@@ -44,3 +44,14 @@ def solve(label: str, mapping: dict, base_dir: Path = ROOT / "configs") -> Case:
     print(f"  {label}: {result.status}, E = {result.energy.total:.4f} ({case.seconds:.0f} s;"
           f" {result.optimizer.message})", flush=True)
     return case
+
+
+def save(fig, path: Path) -> Path:
+    """Write the matplotlib figure ``fig`` to ``path`` (100 dpi), close it, say so."""
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    print(f"wrote {path.relative_to(ROOT)}", flush=True)
+    return path
