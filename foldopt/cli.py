@@ -332,6 +332,25 @@ def _is_sweep_summary(path: Path) -> bool:
         return False
 
 
+def _sweep_degrees(arrays: dict) -> dict:
+    """The basis degrees of a sweep's finished points (sweep summary 2.1): smallest,
+    largest, how many have an estimate of their error and how many of those did not
+    converge; empty for an older summary or no finished point."""
+    import numpy as np
+
+    if "degree" not in arrays:
+        return {}
+    degree = np.asarray(arrays["degree"], dtype=float)
+    done = np.isfinite(degree)
+    if not done.any():
+        return {}
+    converged = np.asarray(arrays["degree_converged"], dtype=float)[done]
+    estimated = np.isfinite(converged)
+    return {"min": int(degree[done].min()), "max": int(degree[done].max()),
+            "estimated": int(estimated.sum()),
+            "not_converged": int(np.count_nonzero(converged[estimated] == 0))}
+
+
 def _sweep_pointer(path: Path, as_json: bool) -> None:
     """``info`` of a sweep summary: what it holds and where to look (it is not a result).
     The file is read, and so checked, by :func:`foldopt.sweep.read_sweep` (a damaged one:
@@ -352,15 +371,23 @@ def _sweep_pointer(path: Path, as_json: bool) -> None:
     files = data.arrays.get("file")
     kept = 0 if files is None else int(sum(1 for x in files.ravel() if x))
     csv = path.with_name("summary.csv")
+    degree = _sweep_degrees(data.arrays)
     if as_json:
         typer.echo(json.dumps({"name": name, "sweep": str(path), "summary_csv": str(csv),
                                "axes": axes, "compact": compact, "result_files": kept,
-                               **counts}))
+                               **counts, **({"degree": degree} if degree else {})}))
         return
     out.print(f"[bold]{escape(name)}[/]: a sweep summary (not a single result) over "
               f"{escape(', '.join(axes)) or 'no axes'}: {counts['points']} points, "
               f"{counts['done']} done, {counts['not_converged']} not converged, "
               f"{counts['failed']} failed")
+    if degree:
+        span = (str(degree["min"]) if degree["min"] == degree["max"]
+                else f"{degree['min']}..{degree['max']}")
+        checked = (f"; {degree['not_converged']} of the {degree['estimated']} points with an "
+                   "estimate of its error did not converge in degree" if degree["estimated"]
+                   else " (fixed: no estimate of its error)")
+        out.print(f"basis degree {span}{checked}")
     out.print(f"one row per point (energies, outcome, shape, status, file): "
               f"{escape(str(csv))}", soft_wrap=True)
     if compact and not kept:

@@ -853,6 +853,14 @@ def test_degree_and_its_error_per_point(spec_file, tmp_path):
     for r in _csv_rows(out):
         assert r["degree"] == "2" and all(r[c] == "" for c in DEGREE_COLUMNS[1:])
     assert np.isnan(sw.read_sweep(out / "sweep.h5").arrays["degree_converged"]).all()
+    # foldopt info of the summaries says it too
+    res = runner.invoke(app, ["info", str(out / "sweep.h5")])
+    assert res.exit_code == 0 and "basis degree 2 (fixed: no estimate" in res.output
+    res = runner.invoke(app, ["info", str(tmp_path / "compact" / "sweep.h5"), "--json"])
+    degrees = [int(r["degree"]) for r in rows["full"]]
+    unconverged = sum(r["degree_converged"] == "false" for r in rows["full"])
+    assert json.loads(res.output)["degree"] == {"min": min(degrees), "max": max(degrees),
+                                                "estimated": 2, "not_converged": unconverged}
 
 
 def test_a_point_not_converged_in_degree_is_said(spec_file, tmp_path):
