@@ -471,7 +471,7 @@ def equal_box(ax, pts: np.ndarray) -> np.ndarray:
     ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
     ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
     ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
-    ax.set_box_aspect(span)
+    ax.set_box_aspect(span, zoom=0.9)  # room for the axis labels at the figure's edges
     return span
 
 
