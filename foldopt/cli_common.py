@@ -13,6 +13,7 @@ at its width, between words (a path is printed on a line of its own, with
 
 from __future__ import annotations
 
+import logging
 import re
 from pathlib import Path
 
@@ -47,19 +48,20 @@ out = _Console(highlight=False)
 err = _Console(stderr=True, highlight=False)
 
 
+class _Notes(logging.Handler):
+    """The core's notices, one line each on :data:`err` (prefixed ``note:``)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        err.print(f"note: {record.getMessage()}", markup=False, highlight=False,
+                  soft_wrap=True)
+
+
 def show_notices() -> None:
     """Print the core's notices (the ``foldopt`` logger at INFO, such as the one-time
-    compile of the fast kernel) on stderr through :data:`err`, one line each, prefixed
-    ``note:`` (through the console, so that a progress bar on it stays whole)."""
-    import logging
-
-    class _Notes(logging.Handler):
-        def emit(self, record: logging.LogRecord) -> None:
-            err.print(f"note: {record.getMessage()}", markup=False, highlight=False,
-                      soft_wrap=True)
-
+    compile of the fast kernel) on stderr through :data:`err` (so that a progress bar
+    on it stays whole)."""
     logger = logging.getLogger("foldopt")
-    if not any(isinstance(h, _Notes) or type(h).__name__ == "_Notes" for h in logger.handlers):
+    if not any(isinstance(h, _Notes) for h in logger.handlers):
         logger.addHandler(_Notes())
     logger.setLevel(logging.INFO)
 

@@ -971,10 +971,16 @@ COMPARE = {
 }
 
 
-def _save(fig: Figure, path: Path, fmt: str, dpi: int) -> Path:
-    with atomic_path(path) as tmp:  # whole or not there (a failure, Ctrl-C)
-        fig.savefig(tmp, format=fmt, dpi=dpi)
-    return path
+def _write(draw, args: tuple, path: Path, target: Path, fmt: str, dpi: int) -> None:
+    """Draw ``draw(*args)`` and save it to ``target`` (the file ``path`` or a temporary
+    of it). A failure to draw (drawing happens in ``savefig`` too; not one to write, an
+    ``OSError``) is a :class:`FigureError` that names ``path``."""
+    try:
+        draw(*args).savefig(target, format=fmt, dpi=dpi)
+    except OSError:
+        raise
+    except Exception as exc:
+        raise FigureError(f"{path.name}: {type(exc).__name__}: {exc}") from None
 
 
 #: How long each figure takes to draw, relative (measured: ``benchmarks/bench_plot.py``):
@@ -993,11 +999,9 @@ def _draw(k: int) -> Path:
     draw, args, path, fmt, dpi = _JOBS[k]
     tmp = new_file(path)
     try:
-        draw(*args).savefig(tmp, format=fmt, dpi=dpi)
-    except BaseException as exc:
+        _write(draw, args, path, tmp, fmt, dpi)
+    except BaseException:
         tmp.unlink(missing_ok=True)
-        if isinstance(exc, Exception):  # which figure, for the message in the parent
-            raise FigureError(f"{path.name}: {type(exc).__name__}: {exc}") from None
         raise
     return tmp
 
@@ -1037,14 +1041,10 @@ def _draw_all(jobs: list[tuple], fmt: str, dpi: int, processes: int | None) -> l
     processes = min(plot_jobs(len(jobs)) if processes is None else processes,
                     plot_jobs(len(jobs)))
     if processes <= 1:
-        written = []
         for _, draw, args, path in jobs:
-            try:
-                fig = draw(*args)
-            except Exception as exc:
-                raise FigureError(f"{path.name}: {type(exc).__name__}: {exc}") from None
-            written.append(_save(fig, path, fmt, dpi))
-        return written
+            with atomic_path(path) as tmp:  # whole or not there (a failure, Ctrl-C)
+                _write(draw, args, path, tmp, fmt, dpi)
+        return [path for _, _, _, path in jobs]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
@@ -1072,7 +1072,8 @@ def _draw_all(jobs: list[tuple], fmt: str, dpi: int, processes: int | None) -> l
                 future.result().unlink(missing_ok=True)
         for _, _, _, path in jobs:  # a terminated worker's temporary
             for left in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
-                if TEMPORARY.fullmatch(left.name) and len(left.name) == len(path.name) + 18:
+                named = TEMPORARY.fullmatch(left.name)
+                if named and named["name"] == path.name:
                     left.unlink(missing_ok=True)
         if isinstance(exc, BrokenProcessPool):
             raise FigureError(f"a drawing process died ({exc}); try --jobs 1") from None
