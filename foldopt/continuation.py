@@ -13,6 +13,8 @@ steps (halved where a step's start is infeasible) up to the full sheet.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -113,10 +115,54 @@ def _stopped(model: EnergyModel, scale: float, solution: Solution, start: Soluti
                     model, tuple(scales), stopped=scale < 1.0)
 
 
+class _Builds:
+    """The models of the widths a widening visits, each built once, and the time limit
+    over building them (``deadline`` on ``clock``; ``None``: no limit).
+
+    A width's model costs seconds for a drawn crease (its tables); a build that could
+    not end before the deadline (it would take as long as the longest build so far) is
+    not started, so that the time limit covers the building as well as the solves.
+    """
+
+    def __init__(self, model_at: Callable[[float], EnergyModel], deadline: float | None,
+                 clock: Callable[[], float]) -> None:
+        self.model_at, self.deadline, self.clock = model_at, deadline, clock
+        self.models: dict[float, EnergyModel] = {}
+        self.longest = 0.0
+
+    def __call__(self, scale: float) -> EnergyModel:
+        if scale not in self.models:
+            t0 = self.clock()
+            self.models[scale] = self.model_at(scale)
+            self.longest = max(self.longest, self.clock() - t0)
+        return self.models[scale]
+
+    def no_time_for(self, scale: float) -> bool:
+        """The time left would not cover building (if needed) the model at ``scale``."""
+        if self.deadline is None:
+            return False
+        cost = 0.0 if scale in self.models else self.longest
+        return self.clock() + cost >= self.deadline
+
+
+def _out_of_time(model: EnergyModel, scale: float, solution: Solution, target: float,
+                 scales: list[float]) -> Widening:
+    """The time limit left no time to build (or solve on) the sheet at ``target`` of the
+    width: the fold written is ``solution``, the last widening step's (a fold of the
+    sheet at ``scale``, ``model``)."""
+    message = (f"time limit reached (solver.time_limit) before building and solving the "
+               f"sheet at {target:.3g} of its width: the widening stopped at {scale:.3g} of "
+               f"the sheet's width; the fold written is the solution there, a fold of that "
+               f"narrower sheet (E = {solution.evaluation.total:.6g}), not of the full sheet")
+    return Widening(dataclasses.replace(solution, success=False, message=message), model,
+                    tuple(scales), stopped=True)
+
+
 def solve_by_widening(
     model_at: Callable[[float], EnergyModel],
     solve_on: Callable[..., Solution],
     tau: np.ndarray, gamma: np.ndarray, *, step_margin: float = STEP_MARGIN,
+    deadline: float | None = None, clock: Callable[[], float] | None = None,
 ) -> Widening:
     """Solve on the full sheet (``model_at(1.0)``), or, where that start is infeasible,
     on a narrower one first and widen (see the module docstring).
@@ -132,12 +178,20 @@ def solve_by_widening(
     halve where their start is infeasible; the last solve, on the full sheet,
     has the spec's margin.
 
+    ``deadline`` (on ``clock``, default ``time.perf_counter``): the time limit of the
+    whole solve, building the widths' models included (``solve_on`` keeps it inside a
+    solve). No model is built that could not be ready before it (:class:`_Builds`); when
+    it comes, the widening stops with the last fold it has, said to be of the narrower
+    sheet (``Widening.stopped``).
+
     Raises
     ------
     InfeasibleStartError
         The start is infeasible even at :data:`SMALLEST_SCALE` of the width, or a
-        widening step below :data:`SMALLEST_STEP` still is (the message says where).
+        widening step below :data:`SMALLEST_STEP` still is (the message says where), or
+        the time limit came before a narrower sheet with a feasible start was solved.
     """
+    model_at = _Builds(model_at, deadline, time.perf_counter if clock is None else clock)
     scale = 1.0
     while True:
         model = model_at(scale)
@@ -148,6 +202,11 @@ def solve_by_widening(
             if scale / 2 < SMALLEST_SCALE:
                 raise InfeasibleStartError(
                     f"{exc} (also on a sheet {scale:.3g} as wide)") from None
+            if model_at.no_time_for(scale / 2):
+                raise InfeasibleStartError(
+                    f"{exc}; the time limit (solver.time_limit) came before a narrower sheet "
+                    f"with a feasible start was solved (tried down to {scale:.3g} of the "
+                    f"width)") from None
             scale /= 2
     scales = [scale]
     if _timed_out(solution):
@@ -158,6 +217,7 @@ def solve_by_widening(
     growth = 1.0
     last_error = ""
     failed: set[float] = set()  # targets whose start was infeasible from this scale
+    solved_model = model
     while scale < 1.0:
         target = min(1.0, scale * (1.0 + growth))
         if target in failed:  # the clipped step is the one that just failed
@@ -165,6 +225,8 @@ def solve_by_widening(
             if scale * growth < SMALLEST_STEP:
                 raise InfeasibleStartError(last_error)
             continue
+        if model_at.no_time_for(target):
+            return _out_of_time(solved_model, scale, solution, target, scales)
         model = model_at(target)
         try:
             step = solve_on(model, solution.tau_coeffs, solution.gamma_coeffs,
@@ -186,7 +248,7 @@ def solve_by_widening(
             if scale * growth < SMALLEST_STEP:
                 raise InfeasibleStartError(last_error)
             continue
-        solution, scale = step, target
+        solution, scale, solved_model = step, target, model
         scales.append(scale)
         failed = set()
         if _is_flat(solution):

@@ -399,7 +399,8 @@ class _Solver:
                          time_limit=max(0.0, self.deadline - time.perf_counter()))
 
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
-            widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start)
+            widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
+                                         deadline=self.deadline)
             sol, model = widening.solution, widening.model
             if widening.describe():
                 sol = dataclasses.replace(sol, message=f"{sol.message}; {widening.describe()}")

@@ -6,6 +6,7 @@ checked exactly without a real solve.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -163,3 +164,89 @@ def test_each_width_of_a_widening_is_built_once(monkeypatch):
     result = pipeline.run(spec)
     assert "widening" in result.optimizer.message
     assert len(widths) == len(set(widths)) >= 2, widths
+
+
+class _SlowBuilds:
+    """A fake clock and a builder of stand-in models that takes ``cost`` seconds of it
+    per build (a drawn crease's model takes about 10 s); the solves take no time."""
+
+    def __init__(self, cost: float) -> None:
+        self.now, self.cost, self.built = 0.0, cost, []
+
+    def clock(self) -> float:
+        return self.now
+
+    def model_at(self, scale: float) -> _Model:
+        self.now += self.cost
+        self.built.append((scale, self.now))
+        return _Model(scale)
+
+
+def test_the_time_limit_covers_building_the_widths_models():
+    """Issue 12: building a width's model was not counted in the time limit. Builds
+    of 10 s, a limit of 45 s: the full width, 0.5 and 0.25 are built (30 s), the step to
+    0.5 ends past its edge of regression, 0.375 is built (40 s) and solved; 0.75 would
+    end past the limit, so it is not built and the widening stops at 0.375 with its
+    solution (E = 0.375 * 0.2^2), said to be of the narrower sheet. Without the limit
+    the same widening builds 0.75 and reaches the full sheet."""
+    ends = {0.25: (0.3, "Optimization terminated successfully"),
+            0.5: (2.0, "Iteration limit reached")}
+    free = _SlowBuilds(10.0)
+    w = solve_by_widening(free.model_at, _solve_on(ends), np.array([0.5]), np.array([1.0]),
+                          clock=free.clock)
+    assert w.scales == (0.25, 0.375, 0.75, 1.0) and not w.stopped
+    assert [s for s, _ in free.built] == [1.0, 0.5, 0.25, 0.375, 0.75]  # each width once
+
+    slow = _SlowBuilds(10.0)
+    w = solve_by_widening(slow.model_at, _solve_on(ends), np.array([0.5]), np.array([1.0]),
+                          deadline=45.0, clock=slow.clock)
+    assert all(t <= 45.0 for _, t in slow.built), slow.built
+    assert [s for s, _ in slow.built] == [1.0, 0.5, 0.25, 0.375]
+    assert w.stopped and w.model.scale == 0.375 and w.scales == (0.25, 0.375)
+    sol = w.solution
+    assert not sol.success and sol.message.startswith("time limit reached")
+    assert sol.evaluation.total == pytest.approx(0.375 * 0.2**2)
+    assert "0.375 of the sheet's width" in sol.message and "not of the full sheet" in sol.message
+
+
+def test_the_time_limit_while_narrowing_to_a_feasible_start_is_an_error():
+    """The start is feasible only at 0.25 of the width; with builds of 10 s and a limit
+    of 25 s the 0.25 model would end past the limit: no fold exists yet, so the solve
+    ends with a clear error (not a build past the limit, not a made-up fold)."""
+    slow = _SlowBuilds(10.0)
+    with pytest.raises(InfeasibleStartError, match="time limit"):
+        solve_by_widening(slow.model_at, _solve_on({}), np.array([0.5]), np.array([1.0]),
+                          deadline=25.0, clock=slow.clock)
+    assert [s for s, _ in slow.built] == [1.0, 0.5]
+    assert all(t <= 25.0 for _, t in slow.built)
+
+
+def test_a_real_solve_counts_its_model_builds_in_the_time_limit(monkeypatch):
+    """The annulus through the pipeline, each energy model's build made to cost 10 s of
+    a shifted clock (real time plus 10 s per build), solver.time_limit = 15 s: the full
+    band is built (10 s), its start is infeasible, and the half band's build would end
+    past the limit. Before the fix the half band was built anyway (ending at 20 s)."""
+    import time
+    from pathlib import Path
+
+    import foldopt.pipeline as pipeline
+    from foldopt.spec import load_spec
+
+    real = time.perf_counter
+    shift = [0.0]
+    ends = []
+    monkeypatch.setattr(time, "perf_counter", lambda: real() + shift[0])
+
+    class Slow(pipeline.EnergyModel):
+        def __init__(self, sheet, **kw):
+            super().__init__(sheet, **kw)
+            shift[0] += 10.0
+            ends.append(time.perf_counter())
+
+    monkeypatch.setattr(pipeline, "EnergyModel", Slow)
+    spec = load_spec(Path(__file__).resolve().parents[1] / "configs" / "annulus_circle.yaml")
+    spec = dataclasses.replace(spec, solver=dataclasses.replace(spec.solver, time_limit=15.0))
+    begin = time.perf_counter()
+    with pytest.raises(InfeasibleStartError, match="time limit"):
+        pipeline.run(spec)
+    assert len(ends) == 1 and ends[0] - begin < 15.0, [e - begin for e in ends]
