@@ -98,11 +98,21 @@ class ClosureResidual:
 
     residual: np.ndarray
     jacobian: np.ndarray | None
+    #: ``cos`` of the angle of ``P`` (``(trace P - 1) / 2``): ``rho`` is ``sin`` of that
+    #: angle times its axis, so ``rho = 0`` at a turn by ``pi`` as well as at ``P = I``
+    cos_angle: float = 1.0
 
     @property
     def rotation(self) -> float:
-        """``|rho|``: the angle by which the frame misses itself after one loop."""
-        return float(np.linalg.norm(self.residual[:3]))
+        """The angle by which the frame misses itself after one loop (``atan2(|rho|,
+        cos)``: ``pi`` for a frame that comes back turned over, where ``rho = 0`` too)."""
+        return float(np.arctan2(np.linalg.norm(self.residual[:3]), self.cos_angle))
+
+    @property
+    def turned(self) -> bool:
+        """The frame comes back turned by more than a right angle: ``rho`` near 0 does
+        not mean closed there (a false closure; its Jacobian is rank-deficient)."""
+        return self.cos_angle <= 0.0
 
     @property
     def position(self) -> float:
@@ -152,8 +162,9 @@ class Closure:
         integral = self.weights @ T
         rho = 0.5 * np.array([P[2, 1] - P[1, 2], P[0, 2] - P[2, 0], P[1, 0] - P[0, 1]])
         residual = np.concatenate([rho, integral / self.crease.length])
+        cos_angle = 0.5 * (float(np.trace(P)) - 1.0)
         if not jacobian:
-            return ClosureResidual(residual, None)
+            return ClosureResidual(residual, None, cos_angle)
         # d w_k by (tau, kappa) at the two Gauss points, (steps, 3, 4): columns
         # (tau_1, kappa_1, tau_2, kappa_2); e_1 x v = (0, -v_z, v_y), e_3 x v = (-v_y, v_x, 0)
         size = self.basis.size
@@ -181,7 +192,8 @@ class Closure:
         d_int = np.stack([(A[:, 1] * S[:, 2] - A[:, 2] * S[:, 1]).sum(axis=0),
                           (A[:, 2] * S[:, 0] - A[:, 0] * S[:, 2]).sum(axis=0),
                           (A[:, 0] * S[:, 1] - A[:, 1] * S[:, 0]).sum(axis=0)])
-        return ClosureResidual(residual, np.concatenate([d_rho, d_int / self.crease.length]))
+        return ClosureResidual(residual, np.concatenate([d_rho, d_int / self.crease.length]),
+                               cos_angle)
 
 
 class NoClosedFoldError(ValueError):
@@ -194,7 +206,8 @@ def _newton(closure: Closure, tau: np.ndarray, gamma: np.ndarray, *, fixed: np.n
     """Gauss-Newton (minimum-norm steps) on the closure residual over the ``tau``
     coefficients not in ``fixed``, the steps kept in the null space of ``zero_rows``
     (rows ``C`` on the ``tau`` coefficients: ``C tau`` stays what it is); ``None`` if
-    it does not converge."""
+    it does not converge, or converges to a frame turned over (``rho = 0`` at a turn by
+    ``pi``: not closed, :attr:`ClosureResidual.turned`)."""
     free = np.setdiff1d(np.arange(tau.size), fixed)
     N = None
     if zero_rows is not None and zero_rows.size:
@@ -204,7 +217,7 @@ def _newton(closure: Closure, tau: np.ndarray, gamma: np.ndarray, *, fixed: np.n
         if not np.all(np.isfinite(r.residual)):
             return None
         if np.abs(r.residual).max() < tol:
-            return tau
+            return None if r.turned else tau
         J = r.jacobian[:, free]
         if N is None:
             step = np.linalg.lstsq(J, -r.residual, rcond=None)[0]
@@ -216,7 +229,7 @@ def _newton(closure: Closure, tau: np.ndarray, gamma: np.ndarray, *, fixed: np.n
 
 
 def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
-                 gauge: np.ndarray | None = None, continuation: tuple[int, ...] = (1, 4, 16),
+                 gauge: np.ndarray | None = None, continuation: tuple[int, ...] = (1, 4, 16, 64),
                  inflections: np.ndarray | None = None) -> np.ndarray:
     """Torsion coefficients that close the fold with the given ``gamma`` (a Fourier basis).
 
@@ -228,7 +241,9 @@ def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
     ``A = gamma sqrt((n^2 - 1) / 2)`` (``lobes`` = ``n``). From that guess,
     Gauss-Newton on the six closure residuals over the torsion coefficients
     (``gauge``: indices held at their value), continued in ``gamma`` from 0 in
-    ``1, 4, 16`` steps until one converges.
+    ``1, 4, 16, 64`` steps until one converges to a frame that comes back to itself
+    (not turned over: :attr:`ClosureResidual.turned`; from ``gamma ~ 3 pi / 4`` on, the
+    coarse continuations of a circle land on such false closures).
 
     A crease with ``inflections`` (zeros of ``kappa_g``) needs ``tau = 0`` at each
     (``docs/geometry.md``, inflections: otherwise its rulings turn into the crease

@@ -171,7 +171,10 @@ def solve_by_widening(
     ``solve_on(model, tau, gamma, margin=..., start_margin=...)``: a solve from
     that start with a required ``upsilon_exit`` (``None``: the spec's), raising
     :class:`~foldopt.optimize.InfeasibleStartError` for a start below
-    ``start_margin``. On the way the solves keep ``upsilon_exit >= step_margin``,
+    ``start_margin``; with ``reach=True`` (every solve on a narrower sheet) its rulings
+    must also reach the full sheet's edge (:mod:`foldopt.reach`: a ruling that would
+    run back to the crease there makes every wider start infeasible). On the way the
+    solves keep ``upsilon_exit >= step_margin``,
     so that the next, wider sheet's start is still feasible (a solution whose
     rulings touch the margin cannot be widened at all); a step only has to
     start with ``upsilon_exit > 0``. The steps double while they succeed and
@@ -196,7 +199,8 @@ def solve_by_widening(
     while True:
         model = model_at(scale)
         try:
-            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin)
+            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin,
+                                reach=scale < 1.0)
             break
         except InfeasibleStartError as exc:
             if scale / 2 < SMALLEST_SCALE:
@@ -231,7 +235,7 @@ def solve_by_widening(
         try:
             step = solve_on(model, solution.tau_coeffs, solution.gamma_coeffs,
                             margin=None if target == 1.0 else step_margin,
-                            start_margin=START_MARGIN)
+                            start_margin=START_MARGIN, reach=target < 1.0)
         except InfeasibleStartError as exc:
             step = None
             last_error = f"{exc} (widening the sheet stopped at {scale:.3g} of its width)"

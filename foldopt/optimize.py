@@ -30,6 +30,7 @@ from threadpoolctl import ThreadpoolController
 from foldopt.closure import Closure, ClosureResidual
 from foldopt.conventions import MODES
 from foldopt.energy import GAMMA_MARGIN, EnergyModel, Evaluation  # noqa: F401 (the bound)
+from foldopt.reach import ReachConstraint
 
 #: The largest closure residual (rotation in rad, position in crease lengths) of a
 #: converged closed fold.
@@ -95,7 +96,7 @@ class Problem:
     def __init__(self, model: EnergyModel, mode: str, tau_start: np.ndarray,
                  gamma_start: np.ndarray, margin: float, scale: float, *,
                  closure: Closure | None = None, gauge: np.ndarray | None = None,
-                 deadline: float | None = None) -> None:
+                 deadline: float | None = None, reach: ReachConstraint | None = None) -> None:
         self.model, self.mode, self.margin, self.scale = model, mode, margin, scale
         #: ``time.perf_counter()`` after which no new point is evaluated (``_OutOfTime``)
         self.deadline = deadline
@@ -103,6 +104,8 @@ class Problem:
         self.closure = closure
         #: linear gauge rows on (tau, gamma) coefficients (a closed crease's free rotation)
         self.gauge = gauge
+        #: the ruling angles that reach the edge of a wider target sheet (a widening step)
+        self.reach = reach
         self._last_closure: tuple[np.ndarray, ClosureResidual] | None = None
         self.size = tau_start.size
         self.x0 = tau_start if mode == "uniform" else np.concatenate([tau_start, gamma_start])
@@ -195,6 +198,9 @@ class Problem:
         if self.closure is not None:
             out.append({"type": "eq", "fun": lambda x: self.closure_at(x).residual,
                         "jac": lambda x: self._select(self.closure_at(x).jacobian)})
+        if self.reach is not None and self.reach.active:
+            out.append({"type": "ineq", "fun": lambda x: self.reach.values(*self.unpack(x)),
+                        "jac": lambda x: self._select(self.reach.jacobian(*self.unpack(x)))})
         return out
 
 
@@ -212,6 +218,7 @@ def solve(
     gauge: np.ndarray | None = None,
     start_margin: float | None = None,
     time_limit: float | None = None,
+    reach: ReachConstraint | None = None,
 ) -> Solution:
     """Minimise the energy of ``model`` from the given start.
 
@@ -234,6 +241,10 @@ def solve(
     start_margin : the ``upsilon_exit`` the start must have (default ``margin``);
         a continuation step may start below the margin (SLSQP restores it), but
         never at or past an edge of regression.
+    reach : during a widening, the ruling angles that reach the edge of the target
+        sheet (:mod:`foldopt.reach`), inequality constraints with their exact
+        derivatives; the start may be outside them (SLSQP restores them), the end
+        counts as feasible only inside.
 
     Raises
     ------
@@ -260,7 +271,8 @@ def solve(
         raise InfeasibleStartError(model.describe_violation(start, required))
     problem = Problem(model, mode, tau_start, gamma_start, margin,
                       max(abs(start.total), 1e-12), closure=closure, gauge=gauge,
-                      deadline=None if time_limit is None else t_begin + time_limit)
+                      deadline=None if time_limit is None else t_begin + time_limit,
+                      reach=reach)
     problem.check_counts()
     iteration = [0]
     timed_out = [False]
@@ -288,7 +300,12 @@ def solve(
     tau_c, gamma_c = problem.unpack(x_end)
     final = model.evaluate(tau_c, gamma_c)
     feasible = bool(np.all(model.inequalities(final, margin) >= -1e-9))
-    closed = closure is None or np.abs(closure(tau_c, gamma_c).residual).max() <= CLOSURE_TOL
+    if reach is not None and reach.active:
+        feasible = feasible and bool(np.all(reach.values(tau_c, gamma_c) >= -1e-9))
+    if closure is not None:
+        r_end = closure(tau_c, gamma_c)
+    closed = closure is None or (np.abs(r_end.residual).max() <= CLOSURE_TOL
+                                 and r_end.rotation <= CLOSURE_TOL)
     success = converged and feasible and closed and np.isfinite(final.total)
     if timed_out[0]:
         success = False

@@ -28,6 +28,7 @@ from foldopt.energy import EnergyModel, Evaluation
 from foldopt.optimize import BasisTooSmallError, InfeasibleStartError, Solution, solve
 from foldopt.pattern import Pattern, offset_pattern
 from foldopt.pattern_energy import PatternModel, pattern_basis
+from foldopt.reach import ReachConstraint
 from foldopt.result import (
     Configuration,
     CreaseResult,
@@ -388,14 +389,25 @@ class _Solver:
                 except NoClosedFoldError as exc:
                     raise InfeasibleStartError(str(exc)) from None
 
+        reaches: dict[int, ReachConstraint] = {}
+
+        def reach_of(model: EnergyModel) -> ReachConstraint | None:
+            """On a narrower sheet, the ruling angles that reach the full sheet's edge
+            (one crease; :mod:`foldopt.reach`)."""
+            if spec.creases is not None:
+                return None
+            if id(model) not in reaches:
+                reaches[id(model)] = ReachConstraint.of(sheet, model.s, model.matrices)
+            return reaches[id(model)]
+
         def solve_on(model: EnergyModel, tau: np.ndarray, gamma: np.ndarray, *,
-                     margin: float | None = None,
-                     start_margin: float | None = None) -> Solution:
+                     margin: float | None = None, start_margin: float | None = None,
+                     reach: bool = False) -> Solution:
             return solve(model, mode=spec.fold.mode, tau_coeffs=tau, gamma_coeffs=gamma,
                          margin=spec.solver.margin if margin is None else margin,
                          maxiter=spec.solver.maxiter, ftol=spec.solver.ftol,
                          callback=self.callback, closure=closure, gauge=gauge,
-                         start_margin=start_margin,
+                         start_margin=start_margin, reach=reach_of(model) if reach else None,
                          time_limit=max(0.0, self.deadline - time.perf_counter()))
 
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from foldopt.basis import FourierBasis, basis_from_attrs
-from foldopt.closure import Closure, closed_start
+from foldopt.closure import Closure, NoClosedFoldError, closed_start
 from foldopt.crease import FlatCrease, Sheet, SheetError
 from foldopt.energy import EnergyModel
 from foldopt.surface import fold_crease
@@ -181,3 +181,38 @@ def test_the_closed_start_of_a_crease_with_inflections_is_feasible_on_a_narrow_s
     model = EnergyModel(scaled_sheet(sheet, 0.25), basis=basis, nodes=64, K=100,
                         gamma0=np.pi / 2)
     assert model.evaluate(tau, gamma).min_upsilon > 0.1
+
+
+def _reference_frame_turn(crease, basis, tau, gamma) -> float:
+    """The angle (rad) by which the Runge-Kutta end frame misses the start frame."""
+    s = np.array([crease.s0, 0.5 * (crease.s0 + crease.s1), crease.s1])
+    _, frame = fold_crease(s, crease.kappa_g, lambda x: basis.evaluate(tau, x),
+                           lambda x: basis.evaluate(gamma, x), rtol=1e-13)
+    P = frame[0] @ frame[-1].T
+    return float(np.arccos(np.clip(0.5 * (np.trace(P) - 1.0), -1.0, 1.0)))
+
+
+def test_a_frame_turned_over_is_not_a_closed_start():
+    """Issue 12, gamma0 = 3 pi/4: the continuation in 1, 4, 16 steps used to end on a
+    fold whose end frame is the start frame turned by pi (rho = vee(skew P) vanishes
+    there too, and the end tangent is not the start tangent): not closed, and its
+    closure Jacobian has rank 4, which froze the optimizer. Such an end is now refused,
+    and the finer continuation finds a truly closed start (the Runge-Kutta frame comes
+    back to itself)."""
+    closure = Closure(CIRCLE, BASIS)
+    gamma = BASIS.constant(0.75 * np.pi)
+    with pytest.raises(NoClosedFoldError):
+        closed_start(closure, gamma, lobes=2, gauge=np.array([4]), continuation=(1, 4, 16))
+    tau = closed_start(closure, gamma, lobes=2, gauge=np.array([4]))
+    assert _reference_frame_turn(CIRCLE, BASIS, tau, gamma) < 1e-6
+    r = closure(tau, gamma, jacobian=True)
+    assert not r.turned and r.rotation < 1e-12
+    assert np.linalg.matrix_rank(r.jacobian, tol=1e-6) == 6
+
+
+def test_the_rotation_residual_tells_a_turn_by_pi_from_closed():
+    """A frame turned by pi has rho = 0; ``rotation`` is the true angle (pi)."""
+    from foldopt.closure import ClosureResidual
+    turned = ClosureResidual(np.zeros(6), None, cos_angle=-1.0)
+    assert turned.turned and turned.rotation == pytest.approx(np.pi)
+    assert ClosureResidual(np.zeros(6), None).rotation == 0.0

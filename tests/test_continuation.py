@@ -58,7 +58,7 @@ def _solve_on(ends: dict[float, tuple[float, str]]):
     """A solve that ends at ``ends[scale] = (x, message)`` ("time limit ..." for one
     the time limit stopped; x = 0.2, converged, at any other), refusing starts below
     their margin."""
-    def solve_on(model, tau, gamma, *, margin=None, start_margin=None):
+    def solve_on(model, tau, gamma, *, margin=None, start_margin=None, reach=False):
         required = 1e-3 if margin is None else margin
         required = required if start_margin is None else start_margin
         if model.evaluate(tau, gamma).min_upsilon < required:
