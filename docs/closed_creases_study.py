@@ -16,12 +16,13 @@ it with one thing changed:
 
 Run:  python docs/closed_creases_study.py [--quick | --ellipse]   (writes
 docs/closed-creases/*.png and prints the tables as Markdown; --quick leaves out
-gamma0 = 3 pi/4, the ellipse and the beans, which take minutes each; --ellipse solves
+the ellipse and the beans, which take minutes each; --ellipse solves
 only the circle and the ellipse and draws shapes.png from them)
 """
 
 from __future__ import annotations
 
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -132,6 +133,14 @@ def shown(case: Case) -> bool:
     return case.result is not None and case.result.converged
 
 
+def narrower(case: Case) -> float | None:
+    """The fraction of the width a time-limited widening stopped at (its fold is of
+    that narrower sheet, not of the spec's), or None."""
+    m = re.search(r"widening stopped at ([0-9.]+) of the sheet's width",
+                  case.result.optimizer.message if case.result is not None else "")
+    return float(m.group(1)) if m else None
+
+
 def row(case: Case) -> dict:
     r = case.result
     if r is None:
@@ -140,7 +149,9 @@ def row(case: Case) -> dict:
     gamma, tau, kappa, z = np.asarray(f.gamma), np.asarray(f.tau), curvature(r), height(r)
     e = r.energy
     return {
-        "case": case.label, "status": r.status,
+        "case": case.label,
+        "status": r.status if narrower(case) is None else
+        f"{r.status} (a fold of {narrower(case):g} of the width)",
         "E": e.total, "E_bend": e.bending_left + e.bending_right, "E_crease": e.crease,
         "gamma_mean": r.solution.shape()["gamma_mean"], "gamma_min": gamma.min(),
         "gamma_max": gamma.max(), "tau_amp": np.abs(tau).max(),
@@ -362,14 +373,14 @@ def flat_of(case: Case, mapping: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def main(quick: bool = False) -> None:
-    """``quick``: leave out the slow cases (gamma0 = 3 pi/4, the ellipse and the beans;
+    """``quick``: leave out the slow cases (the ellipse and the beans;
     each costs minutes, see docs/closed-creases.md)."""
     t0 = time.perf_counter()
     print("1. K", flush=True)
     k_cases = [solve(f"K = {K}", circle(K=K)) for K in KS]
     base = k_cases[KS.index(100)]
     print("1. gamma0", flush=True)
-    gammas = GAMMA0S[:2] if quick else GAMMA0S
+    gammas = GAMMA0S
     g_cases = [base if g == "pi/2" else solve(f"gamma0 = {g}", circle(gamma0=g))
                for g, _ in gammas]
     print("1. width", flush=True)
@@ -405,9 +416,10 @@ def main(quick: bool = False) -> None:
     for c, n in zip(l_cases, LOBES, strict=True):
         c.label = f"{n} lobes"
     table("2. torsion lobes of the start (K = 100, gamma0 = pi/2, w = 0.2)", l_cases)
-    lowest = min((c for c in l_cases if c.result is not None),
-                 key=lambda c: c.result.energy.total)
-    print(f"\nlowest-energy mode: {lowest.label}")
+    done = [c for c in l_cases if c.converged]  # a capped iterate is no mode
+    lowest = min(done, key=lambda c: c.result.energy.total) if done else None
+    print(f"\nlowest-energy mode (of the converged solves): "
+          f"{lowest.label if lowest else 'none converged'}")
     if s_cases:
         table("5. other closed creases (K = 100, gamma0 = pi/2, 2 lobes)", s_cases)
     for c in s_cases:

@@ -163,6 +163,7 @@ def solve_by_widening(
     solve_on: Callable[..., Solution],
     tau: np.ndarray, gamma: np.ndarray, *, step_margin: float = STEP_MARGIN,
     deadline: float | None = None, clock: Callable[[], float] | None = None,
+    reach: bool = False,
 ) -> Widening:
     """Solve on the full sheet (``model_at(1.0)``), or, where that start is infeasible,
     on a narrower one first and widen (see the module docstring).
@@ -171,15 +172,20 @@ def solve_by_widening(
     ``solve_on(model, tau, gamma, margin=..., start_margin=...)``: a solve from
     that start with a required ``upsilon_exit`` (``None``: the spec's), raising
     :class:`~foldopt.optimize.InfeasibleStartError` for a start below
-    ``start_margin``; with ``reach=True`` (every solve on a narrower sheet) its rulings
-    must also reach the full sheet's edge (:mod:`foldopt.reach`: a ruling that would
-    run back to the crease there makes every wider start infeasible). On the way the
-    solves keep ``upsilon_exit >= step_margin``,
+    ``start_margin``; with ``reach=True`` its rulings must also reach the full sheet's
+    edge (:mod:`foldopt.reach`). On the way the solves keep ``upsilon_exit >= step_margin``,
     so that the next, wider sheet's start is still feasible (a solution whose
     rulings touch the margin cannot be widened at all); a step only has to
     start with ``upsilon_exit > 0``. The steps double while they succeed and
     halve where their start is infeasible; the last solve, on the full sheet,
     has the spec's margin.
+
+    ``reach``: where every step from a fold fails (down to :data:`SMALLEST_STEP`), that
+    width is solved once more with ``reach=True`` and the widening goes on from there:
+    a ruling that would run back to the crease on the full sheet makes every wider
+    start infeasible. It is a last resort, not a constraint of every narrow solve: it
+    would keep a fold from relaxing flat (as ``gamma -> 0`` the rulings turn into the
+    crease, ``cot beta = tau_side / kappa_n``) and slows the circles' widening.
 
     ``deadline`` (on ``clock``, default ``time.perf_counter``): the time limit of the
     whole solve, building the widths' models included (``solve_on`` keeps it inside a
@@ -199,8 +205,7 @@ def solve_by_widening(
     while True:
         model = model_at(scale)
         try:
-            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin,
-                                reach=scale < 1.0)
+            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin)
             break
         except InfeasibleStartError as exc:
             if scale / 2 < SMALLEST_SCALE:
@@ -222,12 +227,27 @@ def solve_by_widening(
     last_error = ""
     failed: set[float] = set()  # targets whose start was infeasible from this scale
     solved_model = model
+    reached: set[float] = set()  # the scales re-solved with the reach constraint
     while scale < 1.0:
+        if scale * growth < SMALLEST_STEP:  # every step from this fold failed
+            if not reach or scale in reached:
+                raise InfeasibleStartError(last_error)
+            reached.add(scale)  # once more at this width, reaching the full sheet's edge
+            try:
+                again = solve_on(solved_model, solution.tau_coeffs, solution.gamma_coeffs,
+                                 margin=step_margin, start_margin=START_MARGIN, reach=True)
+            except InfeasibleStartError:
+                raise InfeasibleStartError(last_error) from None
+            if _timed_out(again):
+                return _stopped(solved_model, scale, again, solution, scales)
+            if not _is_fold(again):
+                raise InfeasibleStartError(
+                    f"{last_error}; re-solved there with every ruling reaching the full "
+                    f"sheet's edge, it ended past an edge of regression ({again.message})")
+            solution, growth, failed = again, 1.0, set()
         target = min(1.0, scale * (1.0 + growth))
         if target in failed:  # the clipped step is the one that just failed
             growth /= 2
-            if scale * growth < SMALLEST_STEP:
-                raise InfeasibleStartError(last_error)
             continue
         if model_at.no_time_for(target):
             return _out_of_time(solved_model, scale, solution, target, scales)
@@ -235,7 +255,7 @@ def solve_by_widening(
         try:
             step = solve_on(model, solution.tau_coeffs, solution.gamma_coeffs,
                             margin=None if target == 1.0 else step_margin,
-                            start_margin=START_MARGIN, reach=target < 1.0)
+                            start_margin=START_MARGIN)
         except InfeasibleStartError as exc:
             step = None
             last_error = f"{exc} (widening the sheet stopped at {scale:.3g} of its width)"
@@ -249,8 +269,6 @@ def solve_by_widening(
                               f"({step.message})")
             failed.add(target)
             growth /= 2
-            if scale * growth < SMALLEST_STEP:
-                raise InfeasibleStartError(last_error)
             continue
         solution, scale, solved_model = step, target, model
         scales.append(scale)

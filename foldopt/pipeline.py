@@ -412,7 +412,7 @@ class _Solver:
 
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
             widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
-                                         deadline=self.deadline)
+                                         deadline=self.deadline, reach=spec.creases is None)
             sol, model = widening.solution, widening.model
             if widening.describe():
                 sol = dataclasses.replace(sol, message=f"{sol.message}; {widening.describe()}")

@@ -250,3 +250,31 @@ def test_a_real_solve_counts_its_model_builds_in_the_time_limit(monkeypatch):
     with pytest.raises(InfeasibleStartError, match="time limit"):
         pipeline.run(spec)
     assert len(ends) == 1 and ends[0] - begin < 15.0, [e - begin for e in ends]
+
+
+def test_a_widening_stuck_at_a_width_is_solved_again_reaching_the_full_edge():
+    """The solve at 0.25 of the width ends at a fold (x = 1 - 1e-5) from which every
+    wider start is past its edge of regression. Without ``reach`` the widening gives
+    up; with it, that width is solved once more with ``reach=True`` (here ending at
+    x = 0.2, a fold every wider sheet can start from) and the widening reaches the
+    full sheet. The re-solve is asked for once, on the stuck width."""
+    stuck = 1.0 - 1e-5
+
+    def solve_on(model, tau, gamma, *, margin=None, start_margin=None, reach=False):
+        asked.append((model.scale, reach))
+        required = 1e-3 if margin is None else margin
+        required = required if start_margin is None else start_margin
+        if model.evaluate(tau, gamma).min_upsilon < required:
+            raise InfeasibleStartError(f"start infeasible at {model.scale}")
+        x = stuck if model.scale == 0.25 and not reach else 0.2
+        return _solution(model, x, "Optimization terminated successfully", True)
+
+    asked = []
+    with pytest.raises(InfeasibleStartError, match="infeasible"):
+        solve_by_widening(_Model, solve_on, np.array([0.5]), np.array([1.0]))
+    assert not any(r for _, r in asked)
+    asked = []
+    w = solve_by_widening(_Model, solve_on, np.array([0.5]), np.array([1.0]), reach=True)
+    assert [a for a in asked if a[1]] == [(0.25, True)]
+    assert w.scales[0] == 0.25 and w.scales[-1] == 1.0 and not w.stopped
+    assert w.solution.evaluation.total == pytest.approx(0.04)
