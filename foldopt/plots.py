@@ -333,6 +333,17 @@ def fields_figure(results: Result | Sequence[Result],
 # ---------------------------------------------------------------------------
 
 
+def _add_polygon(ax, xy: np.ndarray, **style) -> Polygon:
+    """``ax.add_patch(Polygon(xy, closed=True, **style))`` with the data limits taken from
+    the vertices at once: ``add_patch`` walks a polygon's path segment by segment (most
+    of the time of a rulings figure, for outlines of a few hundred points), and for
+    straight segments the vertices' box is the same limits."""
+    patch = Polygon(xy, closed=True, **style)
+    ax.add_artist(patch)  # the transform, the clip path and the drawing order of add_patch
+    ax.update_datalim(np.asarray(xy, dtype=float))
+    return patch
+
+
 def _draw_rulings(ax, config: Configuration, *, legend: bool = True,
                   unit: str | None = None, closed: bool = False,
                   drawn: DrawnCurve | None = None) -> None:
@@ -347,20 +358,11 @@ def _draw_rulings(ax, config: Configuration, *, legend: bool = True,
         side = config.side(name)
         # The whole sheet first as planar, then the ruled part over it.
         sheet = np.concatenate([f.crease_xy, side.edge_xy[::-1]])
-        ax.add_patch(
-            Polygon(
-                sheet,
-                closed=True,
-                facecolor=PLANAR_COLOR,
-                edgecolor="#b0b0b0",
-                hatch="///",
-                linewidth=0,
-            )
-        )
+        _add_polygon(ax, sheet, facecolor=PLANAR_COLOR, edgecolor="#b0b0b0", hatch="///",
+                     linewidth=0)
         for part in _runs(folded):  # the ruled part, where the sheet is folded
             ruled = np.concatenate([f.crease_xy[part], side.exit_xy[part][::-1]])
-            ax.add_patch(Polygon(ruled, closed=True, facecolor=_pastel(SIDE_COLORS[name]),
-                                 edgecolor="none"))
+            _add_polygon(ax, ruled, facecolor=_pastel(SIDE_COLORS[name]), edgecolor="none")
         sel = _ruling_subset(len(f.s))
         sel = sel[folded[sel]]
         segs = np.stack([f.crease_xy[sel], side.exit_xy[sel]], axis=1)
@@ -971,12 +973,46 @@ COMPARE = {
 }
 
 
+def save_figure(fig: Figure, target, fmt: str, dpi: int) -> None:
+    """``fig.savefig(target, format=fmt, dpi=dpi)``; a PNG drawn once and stored as RGB.
+
+    With a layout engine, ``savefig`` first draws the whole figure without output (where
+    the engine places the axes), then draws it again into the image. For a PNG this
+    runs the engine alone on the same Agg renderer at the same resolution, so the axes
+    land where they would, then draws once; an opaque image (every figure here: white
+    background) is stored without its alpha channel, which saves a quarter of the
+    compression. Same pixels as ``savefig`` (``tests/test_plots.py`` compares them),
+    the same metadata and resolution. Other formats keep ``savefig``'s path (their text
+    is measured by their own renderer).
+    """
+    if fmt != "png":
+        fig.savefig(target, format=fmt, dpi=dpi)
+        return
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image, PngImagePlugin
+
+    canvas = FigureCanvasAgg(fig)
+    fig.dpi = dpi
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+        fig.set_layout_engine(None)
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    pixels = rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba
+    info = PngImagePlugin.PngInfo()  # what matplotlib writes
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
+                              "https://matplotlib.org/")
+    Image.fromarray(np.ascontiguousarray(pixels)).save(target, format="png", dpi=(dpi, dpi),
+                                                       pnginfo=info)
+
+
 def _write(draw, args: tuple, path: Path, target: Path, fmt: str, dpi: int) -> None:
     """Draw ``draw(*args)`` and save it to ``target`` (the file ``path`` or a temporary
     of it). A failure to draw (drawing happens in ``savefig`` too; not one to write, an
     ``OSError``) is a :class:`FigureError` that names ``path``."""
     try:
-        draw(*args).savefig(target, format=fmt, dpi=dpi)
+        save_figure(draw(*args), target, fmt, dpi)
     except OSError:
         raise
     except Exception as exc:

@@ -123,6 +123,41 @@ def test_plot_files_single(tmp_path, synthetic_quarter_circle_h5):
         _assert_png_not_blank(p)
 
 
+@pytest.mark.parametrize("name", list(plots.SINGLE))
+def test_png_saved_in_one_pass_has_matplotlibs_pixels(synthetic_quarter_circle, name):
+    """plots.save_figure (the layout engine run alone, one drawing, RGB) gives the pixels
+    of matplotlib's own savefig (layout by a drawing without output, then the drawing),
+    and its resolution and metadata."""
+    import io
+
+    from PIL import Image
+
+    theirs, mine = io.BytesIO(), io.BytesIO()
+    plots.SINGLE[name](synthetic_quarter_circle).savefig(theirs, format="png", dpi=DPI)
+    plots.save_figure(plots.SINGLE[name](synthetic_quarter_circle), mine, "png", DPI)
+    a, b = Image.open(theirs), Image.open(mine)
+    assert b.mode == "RGB" and a.info == b.info
+    pa, pb = np.asarray(a), np.asarray(b.convert("RGBA"))
+    assert pa.shape == pb.shape
+    assert np.array_equal(pa, pb)
+
+
+def test_polygon_limits_as_add_patch():
+    """The rulings figure's polygons take add_patch's data limits from their vertices."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Polygon
+
+    rng = np.random.default_rng(3)
+    xy = np.cumsum(rng.normal(size=(300, 2)), axis=0)
+    ax_a, ax_b = Figure().subplots(1, 2)
+    ax_a.add_patch(Polygon(xy, closed=True))
+    plots._add_polygon(ax_b, xy)
+    assert np.array_equal(ax_a.dataLim.get_points(), ax_b.dataLim.get_points())
+    ax_a.autoscale_view()
+    ax_b.autoscale_view()
+    assert ax_a.get_xlim() == ax_b.get_xlim() and ax_a.get_ylim() == ax_b.get_ylim()
+
+
 def test_figures_drawn_side_by_side_are_the_same_files(tmp_path, synthetic_quarter_circle_h5,
                                                       monkeypatch):
     """Two processes draw the same bytes as one, returned in the same order; a figure
