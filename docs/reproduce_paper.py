@@ -4,8 +4,12 @@
     python docs/reproduce_paper.py --quick         # skip the K / gamma0 sweep and the experiments
     python docs/reproduce_paper.py --update-docs   # also rewrite the tables and figures in docs/
 
-Each case is solved with the ``foldopt`` command line (as a user would), the
-K / gamma0 study with ``foldopt sweep``, the figures with ``foldopt plot``.
+Each case is solved as ``foldopt solve`` solves it (the same functions: the spec
+read with its ``--set`` overrides, solved, written), each solve in a fresh process
+forked from this one, two at a time (``--jobs``); the K / gamma0 study with
+``foldopt sweep``; the figures as ``foldopt plot`` draws them, one per process, side
+by side. A fresh process per solve keeps every solve what one ``foldopt solve``
+computes (the kernel choice counts a process's evaluations, see foldopt/kernel.py).
 The claims of Badger et al. (2019) are then measured from the HDF5 files and
 printed as a markdown table (also written to ``runs/paper/comparison.md``),
 followed by the experiments that explain the differences (basis degree,
@@ -23,7 +27,8 @@ from __future__ import annotations
 import argparse
 import datetime
 import hashlib
-import json
+import multiprocessing
+import os
 import re
 import subprocess
 import sys
@@ -33,7 +38,7 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
-from foldopt.store import ResultFileError, read_result
+from foldopt.store import ResultFileError, read_result, write_result
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs" / "paper"
@@ -53,15 +58,6 @@ CONVERGED = OUT / "converged"
 console = Console(stderr=True)
 
 
-def foldopt(*args: str) -> dict | None:
-    """Run ``python -m foldopt ARGS``; return the parsed JSON summary if asked."""
-    proc = subprocess.run([sys.executable, "-m", "foldopt", *args], capture_output=True,
-                          text=True, cwd=ROOT)
-    if proc.returncode not in (0, 1):
-        raise SystemExit(f"foldopt {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
-    return json.loads(proc.stdout) if "--json" in args else None
-
-
 def _readable(path: Path) -> bool:
     """A whole result file of this foldopt's format (else it is solved again)."""
     try:
@@ -71,12 +67,93 @@ def _readable(path: Path) -> bool:
     return True
 
 
+def _output(case: str, overrides: tuple[str, ...], output: Path | None) -> Path:
+    return output or (CONVERGED if AUTO in overrides else OUT) / f"{case}.h5"
+
+
+def _solve_one(task: tuple[str, tuple[str, ...], Path]) -> tuple[Path, str | None]:
+    """One solve, in a worker: ``foldopt solve CONFIG -o PATH --set ...`` without the
+    command line around it; a spec or start that the command refuses gives its error
+    line (``error: configs/...: ...``) instead of a file."""
+    from foldopt.crease import SheetError
+    from foldopt.optimize import InfeasibleStartError
+    from foldopt.pipeline import run
+    from foldopt.spec import SpecError, load_spec
+
+    case, overrides, path = task
+    config = CONFIGS / f"{case}.yaml"
+    try:
+        spec = load_spec(config, overrides)
+        result = run(spec)
+    except (SpecError, SheetError, InfeasibleStartError) as exc:
+        text = str(exc)
+        text = text if text.startswith(str(config)) else f"{config}: {text}"
+        return path, f"error: {text}".replace(str(ROOT) + "/", "").splitlines()[-1]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_result(result, path)
+    return path, None
+
+
+def _pool(jobs: int, fresh: bool = True):
+    """``jobs`` worker processes forked from this one (its imports done); ``fresh``: a
+    new one for every task (``maxtasksperchild=1``), so that each solve starts from what
+    a new ``foldopt solve`` process has."""
+    return multiprocessing.get_context("fork").Pool(jobs, maxtasksperchild=1 if fresh else None)
+
+
+def solve_all(tasks: list[tuple[str, tuple[str, ...], Path | None]], force: bool,
+              jobs: int, what: str) -> dict[Path, str | None]:
+    """Solve every ``(case, overrides, output)`` whose file is missing (all with
+    ``force``), ``jobs`` at a time; the output paths, each with None or the error line
+    of a solve that was refused. Finished results are reused."""
+    todo, done = [], {}
+    for case, overrides, output in tasks:
+        path = _output(case, overrides, output)
+        if force or not _readable(path):
+            todo.append((case, tuple(overrides), path))
+        else:
+            done[path] = None
+    # the slow ones first (converged degree, many nodes), so the two workers end together
+    todo.sort(key=lambda t: -(AUTO in t[1]) * 1000 - sum(
+        int(o.split("=")[1]) for o in t[1] if o.startswith(("basis.degree=", "basis.nodes="))
+        and o.split("=")[1].isdigit()))
+    with Progress(console=console, transient=True) as bar, _pool(jobs) as pool:
+        job = bar.add_task(what, total=len(todo))
+        for path, error in pool.imap_unordered(_solve_one, todo):
+            done[path] = error
+            bar.advance(job)
+    return done
+
+
 def solve(case: str, *overrides: str, output: Path | None = None, force: bool = False) -> Path:
-    path = output or (CONVERGED if AUTO in overrides else OUT) / f"{case}.h5"
+    """One case solved here (or its finished result reused); refused: ``SystemExit``."""
+    path = _output(case, overrides, output)
     if force or not _readable(path):
-        sets = [x for o in overrides for x in ("--set", o)]
-        foldopt("solve", str(CONFIGS / f"{case}.yaml"), "-o", str(path), "--json", "-q", *sets)
+        path, error = _solve_one((case, tuple(overrides), path))
+        if error is not None:
+            raise SystemExit(error)
     return path
+
+
+def _draw_one(task: tuple[Path, Path, int, tuple[str, ...]]) -> None:
+    from foldopt.plots import plot_files
+
+    result, out, dpi, figures = task
+    plot_files([result], out_dir=out, dpi=dpi, figures=list(figures), processes=1)
+
+
+def draw(tasks: list[tuple[Path, Path, int, tuple[str, ...]]], jobs: int) -> None:
+    """``foldopt plot RESULT --out OUT --dpi DPI --figure ...`` for every task, one
+    figure per process, ``jobs`` side by side (the summaries, the slowest, first)."""
+    from foldopt.plots import FIGURES
+
+    one = [(result, out, dpi, (name,)) for result, out, dpi, figures in tasks
+           for name in (figures or FIGURES)]
+    one.sort(key=lambda t: t[3][0] != "summary")
+    with Progress(console=console, transient=True) as bar, _pool(jobs, fresh=False) as pool:
+        job = bar.add_task("figures", total=len(one))
+        for _ in pool.imap_unordered(_draw_one, one):
+            bar.advance(job)
 
 
 def planar_deviation(xyz: np.ndarray) -> np.ndarray:
@@ -229,48 +306,59 @@ def degree_table() -> list[str]:
     return lines
 
 
-def experiments(force: bool) -> tuple[list[str], list[str]]:
-    """The reduction of the two uniform cases against degree and nodes (first table) and
-    against tolerance, margin and starts (second table)."""
-    lines = ["| case | degree | nodes | reduction |", "|---|---|---|---|"]
+def experiment_tasks() -> tuple[list[tuple[str, int, int, Path]],
+                                 list[tuple[str, str, tuple[str, ...], Path]]]:
+    """The solves of the two experiment tables: ``(case, degree, nodes, path)`` and
+    ``(case, label, overrides, path)``."""
     exp = OUT / "experiments"
-    exp.mkdir(parents=True, exist_ok=True)
-    tasks = [(case, d, n) for case in CASES[:2] for d in (2, 4, 6, 8, 10, 12)
-             for n in (32, 64, 128)]
-    with Progress(console=console, transient=True) as bar:
-        job = bar.add_task("convergence in degree and nodes", total=len(tasks))
-        for case, d, n in tasks:
-            path = solve(case, f"basis.degree={d}", f"basis.nodes={n}",
-                         output=exp / f"{case}_d{d}_n{n}.h5", force=force)
-            res = read_result(path)
-            lines.append(f"| {case} | {d} | {n} | {100 * res.reduction:.3f} % |")
-            bar.advance(job)
-    convergence = lines
-    lines = ["| case | variant | reduction | optimizer |", "|---|---|---|---|"]
+    convergence = [(case, d, n, exp / f"{case}_d{d}_n{n}.h5") for case in CASES[:2]
+                   for d in (2, 4, 6, 8, 10, 12) for n in (32, 64, 128)]
     variants = [("ftol 1e-14", ("solver.ftol=1e-14",)),
                 ("margin 0", ("solver.margin=0",)),
                 ("margin 0.05", ("solver.margin=0.05",))]
-    with Progress(console=console, transient=True) as bar:
-        job = bar.add_task("tolerances, margins, starts", total=2 * (len(variants) + 4))
-        for case, scale in zip(CASES[:2], (0.05, 0.5), strict=True):
-            # random torsion starts; the wide sheet tolerates only small ones
-            rng = np.random.default_rng(2019)
-            starts = []
-            for _ in range(4):
-                tau = np.round(scale * rng.normal(size=7) / (1 + np.arange(7)), 3).tolist()
-                starts.append((f"start tau = {tau}", (f"fold.tau={tau}",)))
-            for label, sets in variants + starts:
-                name = hashlib.sha1(repr(sets).encode()).hexdigest()[:10]
-                try:
-                    path = solve(case, *sets, output=exp / f"{case}_{name}.h5", force=force)
-                    res = read_result(path)
-                    lines.append(f"| {case} | {label} | {100 * res.reduction:.3f} % | "
-                                 f"{'converged' if res.converged else 'NOT converged'} |")
-                except SystemExit as exc:
-                    reason = str(exc).splitlines()[-1].replace(str(ROOT) + "/", "")
-                    lines.append(f"| {case} | {label} | refused | {reason} |")
-                bar.advance(job)
-    return convergence, lines
+    others = []
+    for case, scale in zip(CASES[:2], (0.05, 0.5), strict=True):
+        # random torsion starts; the wide sheet tolerates only small ones
+        rng = np.random.default_rng(2019)
+        starts = []
+        for _ in range(4):
+            tau = np.round(scale * rng.normal(size=7) / (1 + np.arange(7)), 3).tolist()
+            starts.append((f"start tau = {tau}", (f"fold.tau={tau}",)))
+        for label, sets in variants + starts:
+            name = hashlib.sha1(repr(sets).encode()).hexdigest()[:10]
+            others.append((case, label, sets, exp / f"{case}_{name}.h5"))
+    return convergence, others
+
+
+def experiment_solves() -> list[tuple[str, tuple[str, ...], Path]]:
+    convergence, others = experiment_tasks()
+    return ([(case, (f"basis.degree={d}", f"basis.nodes={n}"), path)
+             for case, d, n, path in convergence]
+            + [(case, sets, path) for case, _, sets, path in others])
+
+
+def experiments(force: bool, refused: dict[Path, str | None] | None = None,
+                jobs: int = 1) -> tuple[list[str], list[str]]:
+    """The reduction of the two uniform cases against degree and nodes (first table) and
+    against tolerance, margin and starts (second table). ``refused``: what
+    :func:`solve_all` returned for :func:`experiment_solves` (else they are solved
+    here)."""
+    if refused is None:
+        refused = solve_all(experiment_solves(), force, jobs, "experiments")
+    convergence, others = experiment_tasks()
+    lines = ["| case | degree | nodes | reduction |", "|---|---|---|---|"]
+    for case, d, n, path in convergence:
+        lines.append(f"| {case} | {d} | {n} | {100 * read_result(path).reduction:.3f} % |")
+    table = lines
+    lines = ["| case | variant | reduction | optimizer |", "|---|---|---|---|"]
+    for case, label, _, path in others:
+        if refused.get(path) is not None:
+            lines.append(f"| {case} | {label} | refused | {refused[path]} |")
+            continue
+        res = read_result(path)
+        lines.append(f"| {case} | {label} | {100 * res.reduction:.3f} % | "
+                     f"{'converged' if res.converged else 'NOT converged'} |")
+    return table, lines
 
 
 def update_docs(tables: dict[str, str]) -> None:
@@ -295,39 +383,41 @@ def main() -> None:
     parser.add_argument("--update-docs", action="store_true",
                         help="also rewrite docs/paper-figures/ and the tables of "
                              "docs/paper-comparison.md (tracked files)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="solves and figures side by side (default 2)")
     args = parser.parse_args()
     if args.update_docs and args.quick:
         parser.error("--update-docs rewrites every table: run it without --quick")
+    # the workers inherit these imports
+    import foldopt.pipeline
+    import foldopt.plots  # noqa: F401
+
     OUT.mkdir(parents=True, exist_ok=True)
     figures = OUT / "figures"
-    with Progress(console=console) as bar:
-        job = bar.add_task("paper cases", total=len(CASES))
-        for case in CASES:
-            bar.update(job, description=f"solving {case}")
-            solve(case, force=args.force)
-            bar.update(job, description=f"plotting {case}")
-            foldopt("plot", str(OUT / f"{case}.h5"), "--out", str(figures))
-            bar.advance(job)
-        job = bar.add_task("converged (basis.degree: auto)", total=len(CASES))
-        for case in CASES:
-            solve(case, AUTO, force=args.force)
-            bar.advance(job)
+    # every solve first, the slowest first, two at a time
+    tasks = [(case, (), None) for case in CASES] + [(case, (AUTO,), None) for case in CASES]
+    if not args.quick:
+        tasks += experiment_solves()
+    refused = solve_all(tasks, args.force, args.jobs, "solving the cases and experiments")
+    for path, error in refused.items():
+        if error is not None and "experiments" not in path.parts:
+            raise SystemExit(f"{path.name}: {error}")
     study_dir = converged_study = None
     if not args.quick:
         study_dir, converged_study = OUT / STUDY, CONVERGED / STUDY
         for out, sets in ((study_dir, []), (converged_study, ["--set", AUTO])):
             console.print(f"K / gamma0 study -> {out}")
             subprocess.run([sys.executable, "-m", "foldopt", "sweep",
-                            str(CONFIGS / f"{STUDY}.yaml"), "--out", str(out), *sets],
-                           cwd=ROOT, check=False)
+                            str(CONFIGS / f"{STUDY}.yaml"), "--out", str(out),
+                            "--jobs", str(args.jobs), *sets], cwd=ROOT, check=False)
         subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
                         str(study_dir / "sweep.h5"), "--out", str(figures)], cwd=ROOT,
                        check=False)
     # small copies for docs/paper-comparison.md: into docs/ only when asked
     docs_figures = ROOT / "docs" / "paper-figures" if args.update_docs else OUT / "docs-figures"
-    for case in CASES:
-        foldopt("plot", str(OUT / f"{case}.h5"), "--out", str(docs_figures), "--dpi", "60",
-                "--figure", "summary", "--figure", "regression", "--figure", "deviation")
+    draw([(OUT / f"{case}.h5", figures, 150, ()) for case in CASES]
+         + [(OUT / f"{case}.h5", docs_figures, 60, ("summary", "regression", "deviation"))
+            for case in CASES], args.jobs)
     if study_dir is not None:
         subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
                         str(study_dir / "sweep.h5"), "--out", str(docs_figures), "--dpi", "60"],
@@ -347,7 +437,7 @@ def main() -> None:
     tables["degrees"] = "\n".join(degree_table())
     text = "\n".join(table) + "\n\n" + tables["degrees"]
     if not args.quick:
-        convergence, variants = experiments(args.force)
+        convergence, variants = experiments(args.force, refused)
         tables["convergence"] = "\n".join(convergence)
         tables["variants"] = "\n".join(variants)
         text += "\n\n" + tables["convergence"] + "\n\n" + tables["variants"]

@@ -107,11 +107,12 @@ def test_reproduce_paper_leaves_tracked_files_alone_unless_asked(update, tmp_pat
     module = _reproduce_module()
     monkeypatch.setattr(module, "OUT", tmp_path / "runs" / "paper")
     calls, written = [], []
-    monkeypatch.setattr(module, "foldopt", lambda *args: calls.append(args))
-    monkeypatch.setattr(module, "solve", lambda case, *a, **k: tmp_path / f"{case}.h5")
+    monkeypatch.setattr(module, "draw", lambda tasks, jobs: calls.extend(
+        (str(out),) for _, out, _, _ in tasks))
+    monkeypatch.setattr(module, "solve_all", lambda tasks, *a: {})
     monkeypatch.setattr(module, "claims", lambda out, study: [("claim", "paper", "foldopt")])
     monkeypatch.setattr(module, "degree_table", lambda: ["| c |"])
-    monkeypatch.setattr(module, "experiments", lambda force: (["| a |"], ["| b |"]))
+    monkeypatch.setattr(module, "experiments", lambda force, *a: (["| a |"], ["| b |"]))
     monkeypatch.setattr(module.subprocess, "run", lambda *a, **k: None)
     monkeypatch.setattr(module, "update_docs", lambda tables: written.append(set(tables)))
     monkeypatch.setattr(sys, "argv", ["reproduce_paper.py", *(["--update-docs"] if update
