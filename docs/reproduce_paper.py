@@ -32,6 +32,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -376,6 +377,18 @@ def update_docs(tables: dict[str, str]) -> None:
     console.print(f"updated {path.relative_to(ROOT)}: {', '.join(tables)}")
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (workers, commands)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _took(what: str, since: tuple[float, float]) -> tuple[float, float]:
+    now = time.perf_counter(), _cpu()
+    console.print(f"{what}: {now[0] - since[0]:.1f} s ({now[1] - since[1]:.1f} s CPU)")
+    return now
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the sweep and experiments")
@@ -398,7 +411,9 @@ def main() -> None:
     tasks = [(case, (), None) for case in CASES] + [(case, (AUTO,), None) for case in CASES]
     if not args.quick:
         tasks += experiment_solves()
+    clock = time.perf_counter(), _cpu()
     refused = solve_all(tasks, args.force, args.jobs, "solving the cases and experiments")
+    clock = _took(f"{len(tasks)} solves", clock)
     for path, error in refused.items():
         if error is not None and "experiments" not in path.parts:
             raise SystemExit(f"{path.name}: {error}")
@@ -410,6 +425,7 @@ def main() -> None:
             subprocess.run([sys.executable, "-m", "foldopt", "sweep",
                             str(CONFIGS / f"{STUDY}.yaml"), "--out", str(out),
                             "--jobs", str(args.jobs), *sets], cwd=ROOT, check=False)
+            clock = _took("the sweep", clock)
         subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
                         str(study_dir / "sweep.h5"), "--out", str(figures)], cwd=ROOT,
                        check=False)
@@ -422,6 +438,7 @@ def main() -> None:
         subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
                         str(study_dir / "sweep.h5"), "--out", str(docs_figures), "--dpi", "60"],
                        cwd=ROOT, check=False, capture_output=True)
+    clock = _took("the figures (cases and sweep)", clock)
     rows = claims(OUT, study_dir)
     converged = claims(CONVERGED, converged_study)
     table = ["| claim | paper | foldopt, degree 6 | foldopt, converged |", "|---|---|---|---|"]
