@@ -38,6 +38,8 @@ Function = Callable[[np.ndarray], np.ndarray]
 CREASE_TABLE_COMPONENTS = ("theta", "x", "y")
 #: Components of :attr:`Sheet.sheet_table`: the crease, the free edge beside it, ``kappa_g``.
 SHEET_TABLE_COMPONENTS = ("theta", "x", "y", "chi_x", "chi_y", "kappa_g")
+#: Points of :attr:`Sheet.edge_polyline` (the exit search's edge scan).
+EDGE_SCAN_POINTS = 2049
 
 
 class SheetError(ValueError):
@@ -335,6 +337,15 @@ class Sheet:
         """Widths at ``s0`` and ``s1``, ``(2 sides (left, right), 2)``."""
         ends = np.array([self.crease.s0, self.crease.s1])
         return np.stack([self.width(side, ends) for side in SIGMA])
+
+    @cached_property
+    def edge_polyline(self) -> np.ndarray:
+        """Both free edges, exactly, at ``np.linspace(s0, s1, EDGE_SCAN_POINTS)``:
+        ``(2 sides (left, right), EDGE_SCAN_POINTS, 2)``, the polyline of the exit
+        search's edge scan (:func:`foldopt.domain._edge_scan`; it does not depend on the
+        fold, so it is built once per sheet)."""
+        grid = np.linspace(self.crease.s0, self.crease.s1, EDGE_SCAN_POINTS)
+        return np.ascontiguousarray(np.stack([self.edge(side, grid) for side in SIGMA]))
 
     @cached_property
     def max_width(self) -> float:

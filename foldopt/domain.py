@@ -31,10 +31,9 @@ from foldopt.conventions import (
     SIGMAS,
     side_index,
 )
-from foldopt.crease import Sheet
+from foldopt.crease import EDGE_SCAN_POINTS, Sheet
 
 _NEWTON_STEPS = 12
-_SCAN_POINTS = 2049
 
 
 @dataclass(frozen=True)
@@ -163,9 +162,9 @@ def _edge_scan(sheet: Sheet, side: int, start: np.ndarray, e: np.ndarray, min_v:
     by Newton (:func:`_edge_newton`) from the crossing found.
     """
     s0, s1 = sheet.crease.s0, sheet.crease.s1
-    grid = np.linspace(s0, s1, _SCAN_POINTS)
+    grid = np.linspace(s0, s1, EDGE_SCAN_POINTS)
     name = SIDES[side]
-    rel = sheet.edge(name, grid)[None, :, :] - start[:, None, :]  # (m, M, 2)
+    rel = sheet.edge_polyline[side][None, :, :] - start[:, None, :]  # (m, M, 2)
     g = _cross(rel, e[:, None, :])
     along = np.einsum("imk,ik->im", rel, e)
     cross_sign = (np.sign(g[:, :-1]) != np.sign(g[:, 1:])) | (g[:, :-1] == 0)

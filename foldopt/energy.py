@@ -17,6 +17,7 @@ and the crease [eq. 20]::
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -138,6 +139,32 @@ class Evaluation:
         return {name: self.rulings.density[self._nodes(k)] for k, name in enumerate(SIDES)}
 
 
+#: How many model geometries (:func:`model_geometry`) a process keeps, the most recent.
+GEOMETRY_CACHE = 32
+_geometries: OrderedDict[tuple, tuple] = OrderedDict()
+
+
+def model_geometry(sheet: Sheet, basis: Basis, nodes: int) -> tuple:
+    """What a model of ``sheet`` in ``basis`` on ``nodes`` nodes has whatever the fold and
+    the material: ``(discretisation, breakpoints, basis matrices at the nodes, the local
+    inputs' Jacobian blocks at the nodes)``, built once per process for the same sheet
+    object, basis and nodes (a sweep's points share a few sheets,
+    :func:`foldopt.pipeline.build_sheet`; the most recent :data:`GEOMETRY_CACHE` are kept).
+    All of it is read only."""
+    key = (id(sheet), basis, int(nodes))
+    hit = _geometries.get(key)
+    if hit is not None and hit[0] is sheet:
+        _geometries.move_to_end(key)
+        return hit[1:]
+    disc = Discretisation(sheet, basis, nodes)
+    made = (disc, None if sheet.closed else Breakpoints(disc), basis.matrices(disc.s),
+            basis.local_jacobian_blocks(disc.base.rulings.vander))
+    _geometries[key] = (sheet, *made)  # the sheet held: its id is not reused meanwhile
+    if len(_geometries) > GEOMETRY_CACHE:
+        _geometries.popitem(last=False)
+    return made
+
+
 class EnergyModel:
     """The energy of a sheet as a function of the coefficients.
 
@@ -178,20 +205,19 @@ class EnergyModel:
             basis = LegendreBasis(crease.s0, crease.s1, degree)
         self.sheet = sheet
         self.basis = basis
-        self.discretisation = disc = Discretisation(sheet, basis, nodes)
+        disc, breakpoints, self.matrices, local_blocks = model_geometry(sheet, basis, nodes)
+        self.discretisation = disc
         #: the corner and grazing searches (a closed crease has no corners)
-        self.breakpoints = None if sheet.closed else Breakpoints(disc)
+        self.breakpoints = breakpoints
         self.inflections = disc.inflections
         self.s, self.weights = disc.s, disc.weights
-        self.matrices = basis.matrices(self.s)
         self.K = float(K)
         self.gamma0 = float(gamma0)
         self.crease_energy = bool(crease_energy)
         self.counted = tuple(counted)
         self.evaluations = 0
-        nodes_ = disc.base.rulings
         #: d(local input)/d(coefficients) at the nodes of every side, (5, sides nodes, 2 size)
-        self._local_blocks = basis.local_jacobian_blocks(nodes_.vander)
+        self._local_blocks = local_blocks
         self.fast_crease = crease.table is not None
         self.fast_edges = sheet.edge_table is not None
         #: the compiled kernel (foldopt.kernel_numba) or None: the numpy kernel

@@ -12,17 +12,16 @@ What is compiled:
 
 - :func:`rulings`: :func:`foldopt.kernel.rulings` with the same inputs and outputs
   (fields [eqs. 3, 7, 13], exits through the edge and the ends [eqs. 15-18] with the
-  edge Newton on the sheet's table, ruling length [eq. 19], density [eq. 23],
-  ``Upsilon`` [eq. 11] and every derivative);
+  edge Newton on the sheet's table and the edge scan where it does not settle, ruling
+  length [eq. 19], density [eq. 23], ``Upsilon`` [eq. 11] and every derivative);
 - :class:`FusedEnergy`: what :meth:`foldopt.energy.EnergyModel.evaluate` does per
   evaluation (the local inputs, the corner breakpoints, the panels, the kernel, the
   sums per side, the crease energy [eq. 20] and the chain rule through the basis) in
   one call.
 
 Anything the compiled code does not cover (no table for the sheet, a closed crease, a
-basis other than Legendre or Fourier, rulings whose edge Newton does not settle, a
-corner bracket across an inflection) is handed back to the
-numpy code, for that call only: the results are the same either way.
+basis other than Legendre or Fourier, a corner bracket across an inflection) is handed
+back to the numpy code, for that call only: the results are the same either way.
 
 Compilation is cached (``cache=True``): next to this file in ``__pycache__`` where
 that is writable, else in numba's user-wide cache directory (``NUMBA_CACHE_DIR``
@@ -40,7 +39,7 @@ from numba import njit
 from foldopt.conventions import EXIT_EDGE, EXIT_END, EXIT_START, SIDES
 from foldopt.crease import Sheet
 from foldopt.discretisation import POINT_FIELDS, Points
-from foldopt.domain import Exits
+from foldopt.domain import _NEWTON_STEPS, Exits
 from foldopt.fields import KAPPA_N_FLOOR, CreaseFields, SideFieldDerivatives, SideFields
 from foldopt.kernel import UPSILON_FLOOR, Rulings
 from foldopt.kernel import rulings as numpy_rulings
@@ -69,7 +68,7 @@ _POINT_ROWS = np.array([P_THETA, P_FX, P_FY, P_KG, P_KGP, P_CHI_X, P_CHI_Y, P_CH
                         P_CHI_YS, P_CHI_XSS, P_CHI_YSS], dtype=np.int64)
 
 #: Status of a fused evaluation: done, or what sends it back to the numpy code.
-DONE, RETRY_SCAN, ACROSS_INFLECTION = 0, 1, 2
+DONE, ACROSS_INFLECTION = 0, 1
 
 
 # --------------------------------------------------------------------------------------
@@ -247,12 +246,70 @@ def _first_guess(data, i, fx, fy, ex, ey, offset, s0, s1):
 
 
 @njit(**_JIT)
-def _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, widths, out,
-           through, fallback):
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@njit(**_JIT)
+def _edge_scan(k, fx, fy, exi, eyi, scan, coef, t0, inv_h, cells, cols, geo, min_v):
+    """:func:`foldopt.domain._edge_scan` for one ruling of side ``k``: its first crossing
+    with the polyline ``scan[k]`` of the edge at ``grid`` (the exact edge, as the numpy
+    code's), polished by Newton to 1e-12 of the length; ``(u, v, chi'_x, chi'_y)``
+    (nan, inf where it misses). The numpy code polishes on the exact edge, this one on
+    the sheet's table (accurate to ~1e-14 of the edge's scale; the tangent from the table
+    too), and it accepts the polished point where the ray passes within 1e-9 of the
+    sheet's largest width (the numpy code: of the largest width at the polished points)."""
+    m = scan.shape[1]
+    step_s = (geo[1] - geo[0]) / (m - 1)  # the grid np.linspace(s0, s1, m) of the polyline
+    best, u_out = np.inf, np.nan
+    rx0, ry0 = scan[k, 0, 0] - fx, scan[k, 0, 1] - fy
+    g0 = rx0 * eyi - ry0 * exi
+    a0 = rx0 * exi + ry0 * eyi
+    for j in range(m - 1):
+        rx1, ry1 = scan[k, j + 1, 0] - fx, scan[k, j + 1, 1] - fy
+        g1 = rx1 * eyi - ry1 * exi
+        a1 = rx1 * exi + ry1 * eyi
+        if _sign(g0) != _sign(g1) or g0 == 0.0:
+            denom = g0 - g1
+            frac = g0 / (denom if denom != 0.0 else 1.0)
+            v = a0 + frac * (a1 - a0)
+            if v > min_v and v < best:
+                best, u_out = v, (j * step_s + geo[0]) + frac * ((step_s + geo[0]) - geo[0])
+        g0, a0 = g1, a1
+    if not math.isfinite(best):
+        return np.nan, np.inf, np.nan, np.nan
+    s0, s1, length, max_width = geo[0], geo[1], geo[2], geo[3]
+    tol = 1e-12 * max(1.0, length)
+    offset = fx * eyi - fy * exi
+    u, du = u_out, 0.0
+    for _ in range(_NEWTON_STEPS):
+        row, t = _cell(u, t0, inv_h, cells, k)
+        g = _table(coef, row, t, cols[0]) * eyi - _table(coef, row, t, cols[1]) * exi - offset
+        dg = _table(coef, row, t, cols[2]) * eyi - _table(coef, row, t, cols[3]) * exi
+        step = g / dg if dg != 0.0 else 0.0
+        u_new = min(max(u - step, s0), s1)
+        du = u_new - u
+        u = u_new
+        if abs(du) <= tol:
+            break
+    row, t = _cell(u, t0, inv_h, cells, k)
+    cx, cy = _table(coef, row, t, cols[0]), _table(coef, row, t, cols[1])
+    rel_x, rel_y = cx - fx, cy - fy
+    v_new = rel_x * exi + rel_y * eyi
+    if (abs(du) <= tol and abs(rel_x * eyi - rel_y * exi) <= 1e-9 * max(1.0, max_width)
+            and abs(v_new - best) < 1e-3 * max(1.0, length)):
+        u_out, best = u, v_new
+    row, t = _cell(u_out, t0, inv_h, cells, k)
+    return u_out, best, _table(coef, row, t, cols[2]), _table(coef, row, t, cols[3])
+
+
+@njit(**_JIT)
+def _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, widths, scan,
+           out, through, fallback):
     """:func:`foldopt.domain.exits` of an open crease with a sheet table: the edge Newton
-    (all rulings in step, as :func:`foldopt.domain._edge_newton`), the ends in closed
-    form, rulings on an end. Returns False where a ruling needs the edge scan (the
-    numpy code then takes the whole call)."""
+    (all rulings in step, as :func:`foldopt.domain._edge_newton`), the edge scan
+    (:func:`_edge_scan`) for the rulings where it does not settle, the ends in closed
+    form, rulings on an end."""
     s0, s1, length, max_width = geo[0], geo[1], geo[2], geo[3]
     n = side.size
     min_v = 1e-12 * max(1.0, length)
@@ -284,7 +341,6 @@ def _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, wi
         if largest <= tol or (largest <= settle and largest <= 0.01 * previous):
             break
     limit = settle if largest <= settle else tol
-    ok_all = True
     any_on_end = False
     for i in range(n):
         s = data[P_S, i]
@@ -311,12 +367,16 @@ def _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, wi
         v_edge = rel_x * exi + rel_y * eyi
         interior = u[i] > s0 and u[i] < s1
         edge_ok = ok and v_edge > min_v and interior
-        if interior and not ok:
+        if interior and not ok:  # the scan (domain._edge_crossings)
             fallback[i] = True
-            ok_all = False
-        if not edge_ok:
-            v_edge = np.inf
-        ui = u[i] if edge_ok else np.nan
+            ui, v_edge, sx, sy = _edge_scan(k, fx, fy, exi, eyi, scan, coef, t0, inv_h, cells,
+                                            cols, geo, min_v)
+            if math.isfinite(ui):
+                tx, ty = sx, sy
+        else:
+            if not edge_ok:
+                v_edge = np.inf
+            ui = u[i] if edge_ok else np.nan
         # the two ends (domain._end_hits); the first boundary met is the exit
         best, cls = v_edge, EXIT_EDGE
         for e in range(2):
@@ -374,7 +434,6 @@ def _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, wi
         out[O_U, i] = ui
         out[O_DV, i] = dv
         through[i] = cls
-    return ok_all
 
 
 @njit(**_JIT)
@@ -457,18 +516,17 @@ def _length_and_density(data, values, derivatives, out):
 
 @njit(**_JIT)
 def _kernel(side, data, values, derivatives, coef, t0, inv_h, cells, cols, geo, ends, span,
-            widths):
-    """The whole chain at every point: ``(out, through, fallback, ok)``."""
+            widths, scan):
+    """The whole chain at every point: ``(out, through, fallback)``."""
     n = side.size
     out = np.empty((N_OUT, n))
     through = np.zeros(n, dtype=np.int8)
     fallback = np.zeros(n, dtype=np.bool_)
     ex, ey = _fields(side, data, values, derivatives, out)
-    ok = _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, widths,
-                out, through, fallback)
-    if ok:
-        _length_and_density(data, values, derivatives, out)
-    return out, through, fallback, ok
+    _exits(side, data, ex, ey, coef, t0, inv_h, cells, cols, geo, ends, span, widths, scan,
+           out, through, fallback)
+    _length_and_density(data, values, derivatives, out)
+    return out, through, fallback
 
 
 # --------------------------------------------------------------------------------------
@@ -696,10 +754,9 @@ def _point_from_table(data, q, k, s, coef, t0, inv_h, cells, pcols, prows):
 
 @njit(**_JIT)
 def _classify(sides, xs, local, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo, ends_xy,
-              span, widths, kind, p0, p1, through):
+              span, widths, scan, kind, p0, p1, through):
     """The exit class of the rulings at ``xs`` on the sides ``sides`` (into ``through``),
-    as the numpy code's classification for the grazing search; False where a ruling
-    needs the edge scan."""
+    as the numpy code's classification for the grazing search."""
     n = xs.size
     data = np.zeros((len(POINT_FIELDS), n))
     for q in range(n):
@@ -710,16 +767,16 @@ def _classify(sides, xs, local, coef, t0, inv_h, cells, edge_cols, pcols, prows,
     out = np.empty((N_OUT, n))
     fallback = np.zeros(n, dtype=np.bool_)
     ex, ey = _fields(sides, data, values, False, out)
-    return _exits(sides, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo, ends_xy, span,
-                  widths, out, through, fallback)
+    _exits(sides, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo, ends_xy, span, widths,
+           scan, out, through, fallback)
 
 
 @njit(**_JIT)
 def _grazing(through, cos_ends, bracketed, nodes, ext_s, local, coef, t0, inv_h, cells,
-             edge_cols, pcols, prows, geo, ends_xy, span, widths, kind, p0, p1):
+             edge_cols, pcols, prows, geo, ends_xy, span, widths, scan, kind, p0, p1):
     """:meth:`foldopt.breakpoints.Breakpoints.grazing` with
     :func:`foldopt.breakpoints.section_class`: the grazing points per side (``(2, m)``
-    padded, counts) and whether every classification went without the edge scan."""
+    padded, counts)."""
     missing = _missing(through, cos_ends, bracketed, nodes)
     count = 0
     for k in range(2):
@@ -742,17 +799,16 @@ def _grazing(through, cos_ends, bracketed, nodes, ext_s, local, coef, t0, inv_h,
     s0, s1, length = geo[0], geo[1], geo[2]
     tol = 1e-13 * max(1.0, length)
     parts = 64
-    ok = True
     found = np.full((2, max(count, 1)), np.nan)
     counts = np.zeros(2, dtype=np.int64)
     cls = np.empty(count, dtype=np.int8)
-    ok &= _classify(side, a, local, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo,
-                    ends_xy, span, widths, kind, p0, p1, cls)
+    _classify(side, a, local, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo, ends_xy,
+              span, widths, scan, kind, p0, p1, cls)
     ca = cls == code
     sides = np.repeat(side, parts - 1)
     m = np.empty(count * (parts - 1))
     cls_m = np.empty(count * (parts - 1), dtype=np.int8)
-    while ok:
+    while True:
         wide = False
         for q in range(count):
             if b[q] - a[q] > tol:
@@ -762,8 +818,8 @@ def _grazing(through, cos_ends, bracketed, nodes, ext_s, local, coef, t0, inv_h,
         for q in range(count):
             for j in range(1, parts):
                 m[q * (parts - 1) + j - 1] = a[q] + (b[q] - a[q]) * (j / parts)
-        ok &= _classify(sides, m, local, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo,
-                        ends_xy, span, widths, kind, p0, p1, cls_m)
+        _classify(sides, m, local, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo,
+                  ends_xy, span, widths, scan, kind, p0, p1, cls_m)
         for q in range(count):
             k = parts - 1
             for j in range(parts - 1):
@@ -777,7 +833,7 @@ def _grazing(through, cos_ends, bracketed, nodes, ext_s, local, coef, t0, inv_h,
         x = 0.5 * (a[q] + b[q])
         if x > s0 and x < s1:
             _insert(found, counts, side[q], x)
-    return found, counts, ok
+    return found, counts
 
 
 @njit(**_JIT)
@@ -862,7 +918,7 @@ def _fused(tau, gamma, derivatives, D1, D2, base_side, base_data, base_vander, e
            ext_index, ext_s, cos_theta, sin_theta, corner_rel, h_floor, ext_kappa_g, smooth,
            corner_points, inflections, rule_x, rule_w, weights, K, gamma0, crease_energy,
            V_nodes, blocks, coef, t0, inv_h, cells, edge_cols, pcols, prows, geo, ends_xy,
-           span, widths, kind, p0, p1):
+           span, widths, scan, kind, p0, p1):
     """One evaluation of :meth:`foldopt.energy.EnergyModel.evaluate` on an open crease."""
     size = tau.size
     local = np.empty((size, 5))
@@ -892,9 +948,8 @@ def _fused(tau, gamma, derivatives, D1, D2, base_side, base_data, base_vander, e
     ec = 0.0
     if status == DONE:
         ex, ey = _fields(side, data, values, derivatives, out)
-        if not _exits(side, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo, ends_xy,
-                      span, widths, out, through, fallback):
-            status = RETRY_SCAN
+        _exits(side, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo, ends_xy, span,
+               widths, scan, out, through, fallback)
     if status == DONE:
         cos_ends = np.empty((2, 2))
         for k in range(2):
@@ -906,32 +961,27 @@ def _fused(tau, gamma, derivatives, D1, D2, base_side, base_data, base_vander, e
                                         values_base[4, i], base_data[P_SIGMA, i])[1]
         missing = _missing(through, cos_ends, bracketed, nodes)
         if missing.any():  # rulings grazing the edge: split there too, and again
-            found, n_found, ok = _grazing(through, cos_ends, bracketed, nodes, ext_s, local,
-                                          coef, t0, inv_h, cells, edge_cols, pcols, prows,
-                                          geo, ends_xy, span, widths, kind, p0, p1)
-            if not ok:
-                status = RETRY_SCAN
-            else:
-                merged = np.full((2, roots.shape[1] + found.shape[1]), np.nan)
-                n_merged = np.zeros(2, dtype=np.int64)
-                for k in range(2):
-                    for j in range(counts[k]):
-                        _insert(merged, n_merged, k, roots[k, j])
-                    for j in range(n_found[k]):
-                        _insert(merged, n_merged, k, found[k, j])
-                roots, counts = merged, n_merged
-                side, data, vander = _panels(roots, counts, inflections, base_side,
-                                             base_data, base_vander, ends, nodes, rule_x,
-                                             rule_w, coef, t0, inv_h, cells, pcols, prows,
-                                             geo, kind, p0, p1, size)
-                values = _local_values(vander, local, 0)
-                out = np.empty((N_OUT, side.size))
-                through = np.zeros(side.size, dtype=np.int8)
-                fallback = np.zeros(side.size, dtype=np.bool_)
-                ex, ey = _fields(side, data, values, derivatives, out)
-                if not _exits(side, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo,
-                              ends_xy, span, widths, out, through, fallback):
-                    status = RETRY_SCAN
+            found, n_found = _grazing(through, cos_ends, bracketed, nodes, ext_s, local,
+                                      coef, t0, inv_h, cells, edge_cols, pcols, prows, geo,
+                                      ends_xy, span, widths, scan, kind, p0, p1)
+            merged = np.full((2, roots.shape[1] + found.shape[1]), np.nan)
+            n_merged = np.zeros(2, dtype=np.int64)
+            for k in range(2):
+                for j in range(counts[k]):
+                    _insert(merged, n_merged, k, roots[k, j])
+                for j in range(n_found[k]):
+                    _insert(merged, n_merged, k, found[k, j])
+            roots, counts = merged, n_merged
+            side, data, vander = _panels(roots, counts, inflections, base_side, base_data,
+                                         base_vander, ends, nodes, rule_x, rule_w, coef, t0,
+                                         inv_h, cells, pcols, prows, geo, kind, p0, p1, size)
+            values = _local_values(vander, local, 0)
+            out = np.empty((N_OUT, side.size))
+            through = np.zeros(side.size, dtype=np.int8)
+            fallback = np.zeros(side.size, dtype=np.bool_)
+            ex, ey = _fields(side, data, values, derivatives, out)
+            _exits(side, data, ex, ey, coef, t0, inv_h, cells, edge_cols, geo, ends_xy, span,
+                   widths, scan, out, through, fallback)
     if status == DONE:
         ec = _sums(side, data, values, derivatives, out, nodes, size, weights, K, gamma0,
                    crease_energy, D1, D2, vander, V_nodes, blocks, bending, grad, jac)
@@ -1011,10 +1061,13 @@ class SheetData:
     ends: np.ndarray
     span: np.ndarray
     widths: np.ndarray
+    #: the exact edges at the edge scan's grid (:func:`foldopt.domain._edge_scan`),
+    #: ``(sides, points, 2)``
+    scan: np.ndarray
 
     def args(self) -> tuple:
         return (self.coef, self.t0, self.inv_h, self.cells, self.edge_cols, self.geo,
-                self.ends, self.span, self.widths)
+                self.ends, self.span, self.widths, self.scan)
 
 
 _SHEETS: dict[int, tuple[Sheet, SheetData | None]] = {}
@@ -1044,7 +1097,8 @@ def sheet_data(sheet: Sheet) -> SheetData | None:
                          np.array([crease.s0, crease.s1, crease.length, sheet.max_width]),
                          np.ascontiguousarray(ends, dtype=float),
                          np.ascontiguousarray(span, dtype=float),
-                         np.ascontiguousarray(sheet.end_widths, dtype=float))
+                         np.ascontiguousarray(sheet.end_widths, dtype=float),
+                         sheet.edge_polyline)
     if len(_SHEETS) > 64:
         _SHEETS.clear()
     _SHEETS[key] = (sheet, data)
@@ -1102,11 +1156,9 @@ def rulings(sheet: Sheet, points: Points, values: np.ndarray, *, derivatives: bo
         return numpy_rulings(sheet, points, values, derivatives=derivatives, crease=crease,
                              angle=angle, side=side)
     values = np.ascontiguousarray(values, dtype=float)
-    out, through, fallback, ok = _kernel(np.ascontiguousarray(points.side, dtype=np.int64),
-                                         np.ascontiguousarray(points.data), values,
-                                         derivatives, *data.args())
-    if not ok:  # a ruling needs the edge scan
-        return numpy_rulings(sheet, points, values, derivatives=derivatives)
+    out, through, fallback = _kernel(np.ascontiguousarray(points.side, dtype=np.int64),
+                                     np.ascontiguousarray(points.data), values, derivatives,
+                                     *data.args())
     return CompiledRulings(points, values, out, through, fallback, derivatives)
 
 
@@ -1137,7 +1189,7 @@ class FusedEnergy:
             c(model.matrices[0]), c(model._local_blocks), data.coef, data.t0, data.inv_h,
             data.cells, data.edge_cols, data.point_cols, _POINT_ROWS, data.geo, data.ends,
             data.span,
-            data.widths, kind, p0, p1)
+            data.widths, data.scan, kind, p0, p1)
 
     @staticmethod
     def supports(model) -> bool:

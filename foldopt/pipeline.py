@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -41,9 +42,35 @@ from foldopt.result import (
 from foldopt.spec import MAX_DEGREE, Spec
 from foldopt.surface import fold_crease, ruling_vectors
 
+#: How many sheets :func:`build_sheet` keeps for the specs of later calls, the most recent.
+SHEET_CACHE = 16
+_sheets: OrderedDict[tuple, Sheet] = OrderedDict()
+
 
 def build_sheet(spec: Spec) -> Sheet:
-    """The flat crease and sheet of ``spec``, checked (raises ``SheetError``)."""
+    """The flat crease and sheet of ``spec``, checked (raises ``SheetError``).
+
+    A sheet is a function of ``spec.crease`` and ``spec.sheet`` alone (expressions compare
+    by their text), so one built for an equal pair in this process is returned again
+    (a sweep varying the material or the fold builds each sheet once per process;
+    the tables, the overlap check and the model geometry,
+    :func:`foldopt.energy.model_geometry`, with it). Drawn creases (read from a file)
+    are always built anew.
+    """
+    c = spec.crease
+    key = None if c.curve is not None else (c, spec.sheet)
+    if key is not None and key in _sheets:
+        _sheets.move_to_end(key)
+        return _sheets[key]
+    sheet = _new_sheet(spec)
+    if key is not None:
+        _sheets[key] = sheet
+        if len(_sheets) > SHEET_CACHE:
+            _sheets.popitem(last=False)
+    return sheet
+
+
+def _new_sheet(spec: Spec) -> Sheet:
     c = spec.crease
     if c.curve is not None:  # a drawn crease: its fitted curve, where it was drawn
         crease = c.curve.fitted.flat_crease()

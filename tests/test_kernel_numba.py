@@ -18,7 +18,6 @@ from test_kernel import BRANCHES, SHEET, _case
 
 import foldopt
 from foldopt import kernel
-from foldopt.discretisation import Points
 from foldopt.energy import EnergyModel
 from foldopt.fields import _SIDE_ARRAYS
 from foldopt.kernel import COMPILED_AFTER, KernelChoiceError, compiled, kernel_setting, rulings
@@ -61,19 +60,12 @@ def test_compiled_kernel_matches_the_reference(branch, seed):
 
     points, values, hits = _case(branch, seed)
     assert hits.sum() >= 20
-    # a ruling whose edge Newton does not settle (the numpy kernel's edge scan) sends the
-    # whole call back to numpy: compare those calls as such, the rest compiled
-    scanned = rulings(SHEET, points, values).exits.fallback
-    if scanned.any():
-        back = kernel_numba.rulings(SHEET, points, values, derivatives=True)
-        assert not isinstance(back, kernel_numba.CompiledRulings)
-        keep = ~scanned
-        points = Points(points.side[keep], points.vander[keep], points.data[:, keep])
-        values = values[:, keep]
+    # rulings whose edge Newton does not settle take the edge scan, compiled too
     for derivatives in (False, True):
         want = rulings(SHEET, points, values, derivatives=derivatives)
         got = kernel_numba.rulings(SHEET, points, values, derivatives=derivatives)
         assert isinstance(got, kernel_numba.CompiledRulings)  # not handed back to numpy
+        assert want.exits.fallback.any()  # the scan is among the compared rulings
         assert np.array_equal(got.exits.through, want.exits.through)
         assert np.array_equal(got.exits.fallback, want.exits.fallback)
         for name in ("density", "upsilon", "length"):
