@@ -235,6 +235,17 @@ KERNELS = ("auto", "numba", "numpy")
 COMPILED_AFTER = 1000
 
 _numba_installed: bool | None = None
+#: evaluations this process said it is about to do (:func:`expect_evaluations`)
+_expected = 0
+
+
+def expect_evaluations(count: int) -> None:
+    """Say that this process is about to do about ``count`` evaluations (a large sweep's
+    process, :class:`foldopt.sweep.worker.PointTask`): with ``auto``, models made from
+    now on take the compiled kernel once ``count`` and the evaluations done reach
+    :data:`COMPILED_AFTER`, instead of the first few solves waiting for the count."""
+    global _expected
+    _expected = max(_expected, int(count))
 
 
 class KernelChoiceError(ValueError):
@@ -274,7 +285,7 @@ def compiled(done: int = 0) -> ModuleType | None:
     evaluations the process has done so far (see :data:`COMPILED_AFTER`)."""
     global _numba_installed
     setting = kernel_setting()
-    if setting == "numpy" or (setting == "auto" and done < COMPILED_AFTER):
+    if setting == "numpy" or (setting == "auto" and done + _expected < COMPILED_AFTER):
         return None
     try:
         from foldopt import kernel_numba

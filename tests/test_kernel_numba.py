@@ -243,6 +243,29 @@ def test_kernel_choice(monkeypatch):
         assert compiled(COMPILED_AFTER) is not None
         monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numba")
         assert compiled(0) is not None
+    # or once it says it is about to (a large sweep's process), not before
+    monkeypatch.setenv(kernel.KERNEL_VARIABLE, "auto")
+    monkeypatch.setattr(kernel, "_expected", 0)
+    kernel.expect_evaluations(COMPILED_AFTER // 2)
+    assert compiled(COMPILED_AFTER // 2 - 1) is None
+    if kernel.importlib.util.find_spec("numba") is not None:
+        assert compiled(COMPILED_AFTER // 2) is not None
+        kernel.expect_evaluations(COMPILED_AFTER)
+        assert compiled(0) is not None
+    monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numpy")
+    assert compiled(0) is None  # a choice of numpy stands
+
+
+def test_a_large_sweep_asks_for_the_compiled_kernel_and_a_small_one_does_not(monkeypatch):
+    from foldopt.sweep import worker
+
+    asked = []
+    monkeypatch.setattr(kernel, "expect_evaluations", asked.append)
+    for points in (6, 10_000):
+        worker.run_task(worker.PointTask(base={}, pairs=(), name="x", points=points))
+    assert asked == [6 * worker.EVALUATIONS_PER_POINT, 10_000 * worker.EVALUATIONS_PER_POINT]
+    assert 6 * worker.EVALUATIONS_PER_POINT < COMPILED_AFTER
+    assert 50 * worker.EVALUATIONS_PER_POINT >= COMPILED_AFTER
 
 
 def test_cli_refuses_an_unknown_kernel_before_any_work(tmp_path):

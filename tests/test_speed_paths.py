@@ -362,3 +362,33 @@ def test_exits_against_brute_force_ray_casting_on_a_wild_fold():
                 assert ev.exits[side].v_exit[i] == pytest.approx(v, rel=1e-6, abs=1e-8), (side, i)
                 checked += 1
     assert checked > 40
+
+
+def test_equal_specs_share_one_sheet_and_its_geometry():
+    """A sweep's points differing only in the material reuse the sheet and the model's
+    geometry (pipeline.build_sheet, energy.model_geometry), with energies and gradients
+    equal to the bit to those of a sheet built anew; another width gets its own sheet."""
+    from foldopt import pipeline
+    from foldopt.spec import spec_from_yaml
+
+    text = ("name: q\ncrease: {{kappa_g: 1, s: [0, pi/2]}}\nsheet: {{width: {w}}}\n"
+            "material: {{K: {K}, gamma0: pi/2}}\nfold: {{mode: natural}}\n"
+            "basis: {{degree: 6, nodes: 32}}\n")
+    a, b, c = (spec_from_yaml(text.format(w=w, K=K), source="test")
+               for w, K in ((0.8, 50), (0.8, 10), (0.7, 50)))
+    sheet = pipeline.build_sheet(a)
+    assert pipeline.build_sheet(b) is sheet
+    assert pipeline.build_sheet(c) is not sheet
+    fresh = pipeline._new_sheet(b)
+    assert fresh is not sheet
+    tau, gamma = random_fold(3, 0.2)
+    shared = EnergyModel(sheet, degree=6, nodes=32, K=10.0, gamma0=np.pi / 2)
+    again = EnergyModel(sheet, degree=6, nodes=32, K=50.0, gamma0=np.pi / 2)
+    assert again.discretisation is shared.discretisation
+    alone = EnergyModel(fresh, degree=6, nodes=32, K=10.0, gamma0=np.pi / 2)
+    assert alone.discretisation is not shared.discretisation
+    x, y = shared.evaluate(tau, gamma, gradient=True), alone.evaluate(tau, gamma, gradient=True)
+    assert x.total == y.total
+    assert np.array_equal(x.gradient, y.gradient)
+    for name in x.upsilon_jacobian:
+        assert np.array_equal(x.upsilon_jacobian[name], y.upsilon_jacobian[name])

@@ -92,7 +92,7 @@ class _Run:
                 warm = warm_start(self.plan.stem(near), *self.records.coeffs[near])
         return PointTask(base=self.plan.base, pairs=self.plan.pairs(k), name=self.plan.name,
                          warm=warm, skip=self.skip, compact=self.compact and k not in self.keep,
-                         base_dir=self.plan.base_dir)
+                         base_dir=self.plan.base_dir, points=self.plan.size)
 
     def _collect(self, backend: Backend, future) -> None:
         k = self.inflight[future]

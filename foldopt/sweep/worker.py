@@ -54,6 +54,15 @@ class PointTask:
     compact: bool = False
     #: the spec file's folder (relative file names in the spec are read from there)
     base_dir: str | None = None
+    #: the points of the whole sweep: the processes of a large one take the compiled
+    #: kernel from their first point (:func:`foldopt.kernel.expect_evaluations`)
+    points: int = 1
+
+
+#: A low estimate of a point's evaluations (warm-started points of the quarter circle take
+#: 40-100): a sweep of COMPILED_AFTER / EVALUATIONS_PER_POINT = 50 points or more
+#: switches every process to the compiled kernel at once.
+EVALUATIONS_PER_POINT = 20
 
 
 def _warm_for(spec: Spec, warm: Mapping[str, Any] | None,
@@ -67,6 +76,9 @@ def _warm_for(spec: Spec, warm: Mapping[str, Any] | None,
 
 def run_task(task: PointTask) -> PointOutcome:
     """Solve one :class:`PointTask` (never raises for a point that cannot be solved)."""
+    from foldopt.kernel import expect_evaluations
+
+    expect_evaluations(task.points * EVALUATIONS_PER_POINT)
     t0 = time.perf_counter()
     try:
         spec = parse_spec(apply_overrides(task.base, task.pairs), default_name=task.name,
