@@ -253,12 +253,13 @@ def _sign(x):
 @njit(**_JIT)
 def _edge_scan(k, fx, fy, exi, eyi, scan, coef, t0, inv_h, cells, cols, geo, min_v):
     """:func:`foldopt.domain._edge_scan` for one ruling of side ``k``: its first crossing
-    with the polyline ``scan[k]`` of the edge at ``grid`` (the exact edge, as the numpy
-    code's), polished by Newton to 1e-12 of the length; ``(u, v, chi'_x, chi'_y)``
-    (nan, inf where it misses). The numpy code polishes on the exact edge, this one on
-    the sheet's table (accurate to ~1e-14 of the edge's scale; the tangent from the table
-    too), and it accepts the polished point where the ray passes within 1e-9 of the
-    sheet's largest width (the numpy code: of the largest width at the polished points)."""
+    with the polyline ``scan[k]`` of the edge at ``np.linspace(s0, s1, m)`` (the exact
+    edge, as the numpy code's), polished by Newton to 1e-12 of the length;
+    ``(u, v, chi'_x, chi'_y)`` (nan, inf where it misses). The numpy code polishes on
+    the exact edge, this one on the sheet's table (accurate to ~1e-14 of the edge's
+    scale; the tangent from the table too), and it accepts the polished point where the
+    ray passes within 1e-9 of the sheet's largest width (the numpy code: of the largest
+    width at the polished points)."""
     m = scan.shape[1]
     step_s = (geo[1] - geo[0]) / (m - 1)  # the grid np.linspace(s0, s1, m) of the polyline
     best, u_out = np.inf, np.nan

@@ -43,7 +43,7 @@ from foldopt.spec import MAX_DEGREE, Spec
 from foldopt.surface import fold_crease, ruling_vectors
 
 #: How many sheets :func:`build_sheet` keeps for the specs of later calls, the most recent.
-SHEET_CACHE = 16
+SHEET_CACHE = 32
 _sheets: OrderedDict[tuple, Sheet] = OrderedDict()
 
 
