@@ -12,18 +12,19 @@ it with one thing changed:
    torsion for a soft and a stiff crease;
 5. an ellipse (configs/shapes/ellipse.svg) and non-convex "beans" with inflections
    (configs/shapes/bean_points.csv, r = 1 + 0.3 cos 2phi + 0.08 cos phi, and a
-   milder r = 1 + 0.15 cos 2phi written by this script to a temporary file).
+   milder r = 1 + 0.15 cos 2phi that this script writes to configs/shapes/mild_bean.csv).
 
-Run:  python docs/closed_creases_study.py [--quick | --ellipse]   (writes
-docs/closed-creases/*.png and prints the tables as Markdown; --quick leaves out
-the ellipse and the beans, which take minutes each; --ellipse solves
-only the circle and the ellipse and draws shapes.png from them)
+Run:  python docs/closed_creases_study.py [--quick | --ellipse] [--store [--reuse]]
+(writes docs/closed-creases/*.png and prints the tables as Markdown; --quick leaves
+out the ellipse and the beans, which take minutes each, and caps the 3- and 4-lobed
+starts at 60 s; --ellipse solves only the circle and the ellipse and draws shapes.png
+from them; --store keeps every result in runs/closed_creases_study/ and --reuse reads
+back those already there for the same spec)
 """
 
 from __future__ import annotations
 
 import re
-import tempfile
 import time
 from pathlib import Path
 
@@ -55,21 +56,25 @@ def base_mapping() -> dict:
     return yaml.safe_load(BASE_SPEC.read_text())
 
 
-def circle(K: float = 100, gamma0: str = "pi/2", width: float = 0.2, lobes: int = 2) -> dict:
+def circle(K: float = 100, gamma0: str = "pi/2", width: float = 0.2, lobes: int = 2,
+           time_limit: float | None = None) -> dict:
     m = base_mapping()
     m["material"]["K"] = K
     m["material"]["gamma0"] = gamma0
     m["sheet"]["width"] = width
     m["fold"]["lobes"] = lobes
-    m["solver"] = {"time_limit": CIRCLE_TIME_LIMIT}
+    m["solver"] = {"time_limit": CIRCLE_TIME_LIMIT if time_limit is None else time_limit}
     return m
 
 
+#: seconds the 3- and 4-lobed starts may take in the full run (--quick: the circles'
+#: 60 s); solved to the end they take minutes
+LOBE_TIME_LIMIT = 900.0
 #: seconds a circle's solve may take (most take 3-20 s; a capped one is "not converged")
 CIRCLE_TIME_LIMIT = 60.0
 #: seconds a drawn crease may take (the beans with inflections are slow: each energy
 #: evaluation of a non-circular crease with inflections costs seconds, not milliseconds)
-DRAWN_TIME_LIMIT = 45.0
+DRAWN_TIME_LIMIT = 1200.0
 
 
 #: seconds the ellipse may take (the spec's default: it folds in about 3 minutes, most
@@ -386,20 +391,21 @@ def main(quick: bool = False) -> None:
     print("1. width", flush=True)
     w_cases = [base if w == 0.2 else solve(f"w = {w}", circle(width=w)) for w in WIDTHS]
     print("2. lobes", flush=True)
-    l_cases = [base if n == 2 else solve(f"{n} lobes", circle(lobes=n)) for n in LOBES]
+    l_cases = [base if n == 2 else
+               solve(f"{n} lobes", circle(lobes=n, time_limit=None if quick else LOBE_TIME_LIMIT))
+               for n in LOBES]
     base.label = "K = 100, gamma0 = pi/2, w = 0.2, 2 lobes"
     print("5. other closed curves", flush=True)
     s_cases, flats, shapes = [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        mild = mild_bean(Path(tmp) / "mild_bean.csv")
-        shapes = [ellipse(),
-                  ("bean (bean_points.csv), w = 0.2", drawn("shapes/bean_points.csv")),
-                  ("bean (bean_points.csv), w = 0.05",
-                   drawn("shapes/bean_points.csv", width=0.05)),
-                  ("mild bean r = 1 + 0.15 cos 2phi, w = 0.2", drawn(mild))]
-        shapes = [] if quick else shapes
-        s_cases = [solve(label, m) for label, m in shapes]
-        flats = [flat_of(c, m) for c, (_, m) in zip(s_cases, shapes, strict=True)]
+    mild_bean(ROOT / "configs" / "shapes" / "mild_bean.csv")
+    shapes = [ellipse(),
+              ("bean (bean_points.csv), w = 0.2", drawn("shapes/bean_points.csv")),
+              ("bean (bean_points.csv), w = 0.05",
+               drawn("shapes/bean_points.csv", width=0.05)),
+              ("mild bean r = 1 + 0.15 cos 2phi, w = 0.2", drawn("shapes/mild_bean.csv"))]
+    shapes = [] if quick else shapes
+    s_cases = [solve(label, m) for label, m in shapes]
+    flats = [flat_of(c, m) for c, (_, m) in zip(s_cases, shapes, strict=True)]
     for c, (label, _) in zip(s_cases, shapes, strict=True):
         c.label = label
     solved = time.perf_counter() - t0
@@ -444,4 +450,7 @@ if __name__ == "__main__":
     if "--ellipse" in sys.argv[1:]:
         main_ellipse()
     else:
+        if "--store" in sys.argv[1:]:  # keep every result there; --reuse reads them back
+            study_cases.STORE.update(dir=ROOT / "runs" / "closed_creases_study",
+                                     reuse="--reuse" in sys.argv[1:])
         main(quick="--quick" in sys.argv[1:])
