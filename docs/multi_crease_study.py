@@ -51,7 +51,7 @@ GAMMA0S = [("pi/3", PI / 3), ("pi/2", PI / 2), ("2*pi/3", 2 * PI / 3)]
 #: seconds a pleat solve may take (the 3-crease pleat takes 20-50 s here)
 PLEAT_TIME_LIMIT = 240.0
 #: seconds a hat solve may take (--quick / full run)
-HAT_TIME_LIMIT = {True: 150.0, False: 600.0}
+HAT_TIME_LIMIT = {True: 300.0, False: 2400.0}
 
 
 def load(name: str) -> dict:
@@ -71,9 +71,7 @@ def hat(count: int, time_limit: float) -> dict:
     m = load("bauhaus_hat.yaml")
     m["creases"]["count"] = count
     m["creases"].pop("assignment", None)
-    # the bands of the study: 0.1 inside the first circle and outside the last (the
-    # shipped config now has a 0.05 outer band, with which 4 circles converge)
-    m["sheet"] = {"width": 0.1}
+    # the shipped bands: 0.1 inside the first circle, 0.05 outside the last
     m["solver"] = {"time_limit": time_limit}
     return m
 
@@ -481,4 +479,11 @@ if __name__ == "__main__":
     ap.add_argument("--quick", action="store_true",
                     help="K x gamma0 as two lines instead of the grid; the hat with 2 and 3 "
                          "circles only (about 10 minutes)")
-    main(ap.parse_args().quick)
+    ap.add_argument("--store", type=Path, default=None,
+                    help="keep every result in this folder (e.g. runs/multi_crease_study)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="with --store: read back the results already there for the same "
+                         "spec instead of solving them again")
+    args = ap.parse_args()
+    study_cases.STORE.update(dir=args.store, reuse=args.reuse)
+    main(args.quick)

@@ -3,14 +3,20 @@ one solve of a spec mapping, timed, with its result or why it failed; a figure s
 
 from __future__ import annotations
 
+import hashlib
+import json
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+import yaml
 
 from foldopt.optimize import InfeasibleStartError
 from foldopt.pipeline import run
 from foldopt.result import Result
 from foldopt.spec import parse_spec
+from foldopt.store import read_result, write_result
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,10 +35,37 @@ class Case:
         return self.result is not None and self.result.converged
 
 
+#: where :func:`solve` keeps each result, and whether it reads them back (``--reuse``)
+STORE: dict = {"dir": None, "reuse": False}
+
+
+def _stored(label: str, mapping: dict) -> Path | None:
+    """The file of the result of ``mapping`` in ``STORE["dir"]``: named by the label and
+    a hash of the spec mapping, so that a changed spec is solved again."""
+    if STORE["dir"] is None:
+        return None
+    digest = hashlib.sha256(yaml.safe_dump(mapping, sort_keys=True).encode()).hexdigest()
+    slug = re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
+    return Path(STORE["dir"]) / f"{slug}-{digest[:10]}.h5"
+
+
 def solve(label: str, mapping: dict, base_dir: Path = ROOT / "configs") -> Case:
     """Solve the spec ``mapping`` (files named in it relative to ``base_dir``); print one
-    line on how it ended."""
+    line on how it ended.
+
+    With ``STORE["dir"]`` set, the result is also written there, with its wall time
+    beside it (``.json``); with ``STORE["reuse"]`` a result already there for the same
+    mapping is read back instead of solved again (a study interrupted after an hour of
+    solves resumes where it stopped)."""
     spec = parse_spec(mapping, default_name=label, base_dir=base_dir)
+    path = _stored(label, mapping)
+    if path is not None and STORE["reuse"] and path.exists():
+        result = read_result(path)
+        seconds = json.loads(path.with_suffix(".json").read_text())["seconds"]
+        case = Case(label, result, seconds)
+        print(f"  {label}: {result.status}, E = {result.energy.total:.4f} (read back from "
+              f"{path.name}; solved in {seconds:.0f} s)", flush=True)
+        return case
     t = time.perf_counter()
     try:
         result = run(spec)
@@ -41,6 +74,10 @@ def solve(label: str, mapping: dict, base_dir: Path = ROOT / "configs") -> Case:
         print(f"  {label}: FAILED after {case.seconds:.0f} s: {case.error}", flush=True)
         return case
     case = Case(label, result, time.perf_counter() - t)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_result(result, path)
+        path.with_suffix(".json").write_text(json.dumps({"seconds": case.seconds}))
     print(f"  {label}: {result.status}, E = {result.energy.total:.4f} ({case.seconds:.0f} s;"
           f" {result.optimizer.message})", flush=True)
     return case

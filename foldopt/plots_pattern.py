@@ -125,17 +125,37 @@ def pattern_folded_figure(result: Result) -> Figure:
     return fig
 
 
+LINE_STYLES = ("-", "--", "-.", ":")
+"""Line styles of the creases' curves, in turn (the colour says mountain or valley)."""
+LINE_MARKERS = ("", "o", "s", "^", "D", "v")
+"""Markers added, one per round of :data:`LINE_STYLES`, so that creases 0 and 4 differ."""
+
+
+def crease_line_style(index: int, assignment: str, points: int) -> dict:
+    """Matplotlib line keywords of crease ``index``: its mountain / valley colour, a line
+    style in turn and, from the fifth crease on, a marker every twelfth of the line, so
+    that no two of the first ``len(LINE_STYLES) * len(LINE_MARKERS)`` (24) creases look
+    alike."""
+    turn, style = divmod(index, len(LINE_STYLES))
+    marker = LINE_MARKERS[turn % len(LINE_MARKERS)]
+    kw = {"color": MV_COLORS[assignment], "linestyle": LINE_STYLES[style], "linewidth": 1.6}
+    if marker:
+        # markers staggered by crease so that neighbours' markers do not sit on each other
+        step = max(1, points // 12)
+        kw.update(marker=marker, markersize=4.5, markevery=(index % step, step))
+    return kw
+
+
 def crease_fields_figure(result: Result) -> Figure:
     """Fold angle (unsigned) and torsion of every crease along its own arc length."""
     fig = Figure(figsize=(8, 6.5), layout="constrained")
     ax_g, ax_t = fig.subplots(2, 1, sharex=True)
     cs = pattern_creases(result)
-    styles = ("-", "--", "-.", ":")
     for c in cs:
         f = c.solution.fields
         sign = c.sign or 1
-        kw = {"color": MV_COLORS[c.assignment], "linestyle": styles[c.index % len(styles)],
-              "linewidth": 1.6, "label": f"crease {c.index} ({MV_WORDS[c.assignment]})"}
+        kw = crease_line_style(c.index, c.assignment, len(f.s))
+        kw["label"] = f"crease {c.index} ({MV_WORDS[c.assignment]})"
         ax_g.plot(f.s, np.degrees(sign * f.gamma), **kw)
         ax_t.plot(f.s, f.tau, **kw)
     ax_g.set_ylabel("fold angle |gamma| (deg)")
@@ -160,5 +180,5 @@ PATTERN = {
 }
 """The figures of a result with several creases, by name."""
 
-__all__ = ["PATTERN", "crease_fields_figure", "pattern_figure",
+__all__ = ["PATTERN", "crease_fields_figure", "crease_line_style", "pattern_figure",
            "pattern_folded_figure"]

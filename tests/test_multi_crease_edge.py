@@ -355,6 +355,26 @@ def test_pattern_figures(pleat, tmp_path):
     assert all(p.stat().st_size > 10_000 for p in written)
 
 
+def test_no_two_creases_are_drawn_alike(pleat):
+    """The fields figure tells the creases apart by colour (mountain / valley), line
+    style and, from the fifth crease on, a marker: up to 24 creases, even all of one
+    assignment, never share all three (before, creases 0 and 4 were drawn alike)."""
+    from foldopt.plots_pattern import crease_fields_figure, crease_line_style
+
+    def look(kw):
+        return kw["color"], kw["linestyle"], kw.get("marker", "")
+
+    for assignment in (lambda i: "M", lambda i: "MV"[i % 2]):
+        looks = [look(crease_line_style(i, assignment(i), 201)) for i in range(24)]
+        assert len(set(looks)) == 24
+    fig = crease_fields_figure(pleat)
+    lines = fig.axes[0].get_lines()
+    assert [ln.get_label() for ln in lines] == ["crease 0 (mountain)", "crease 1 (valley)",
+                                                "crease 2 (mountain)"]
+    drawn = {(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in lines}
+    assert len(drawn) == 3
+
+
 def test_export_command_writes_every_file_and_refuses_dxf(pleat_h5, tmp_path):
     runner = CliRunner()
     files = [tmp_path / n for n in ("h.obj", "h.svg", "h.fold")]
