@@ -18,7 +18,8 @@ creases:
   count: 4
   family: concentric
   spacing: 0.1
-  assignment: [M, V, M, V]
+  # assignment: mountain / valley of each crease; left out, they alternate
+  # M, V, M, ... (which also lets a sweep change creases.count)
 material:
   K: 100
   gamma0: pi/2

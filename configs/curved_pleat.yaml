@@ -12,7 +12,8 @@ creases:
   count: 3
   family: parallel
   spacing: 0.3
-  assignment: [M, V, M]
+  # assignment: mountain / valley of each crease; left out, they alternate
+  # M, V, M, ... (which also lets a sweep change creases.count)
 material:
   K: 50
   gamma0: pi/2

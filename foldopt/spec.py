@@ -1227,8 +1227,9 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
         assignment = tuple("MV"[k % 2] for k in range(count))
     else:
         if not isinstance(assignment, (list, tuple)) or len(assignment) != count:
-            raise SpecError("creases.assignment", f"a list of {count} 'M' / 'V', got "
-                            f"{_describe(assignment)}")
+            raise SpecError("creases.assignment", f"a list of {count} 'M' / 'V' (one per "
+                            f"crease), got {_describe(assignment)}; left out, the creases "
+                            "alternate M, V, M, ... whatever their count")
         assignment = tuple(str(a).upper()[:1] for a in assignment)
         if any(a not in "MV" for a in assignment):
             raise SpecError("creases.assignment", f"each entry is M (mountain) or V (valley), "

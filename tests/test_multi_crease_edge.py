@@ -436,3 +436,24 @@ def test_concentric_svg_has_two_outline_loops(rings, tmp_path):
     ns = {"s": "http://www.w3.org/2000/svg"}
     outline = next(g for g in root.findall("s:g", ns) if g.get("id") == "outline")
     assert [p.get("id") for p in outline.findall("s:path", ns)] == ["outline-0", "outline-1"]
+
+
+@pytest.mark.parametrize("config", ["bauhaus_hat.yaml", "curved_pleat.yaml"])
+def test_a_sweep_over_the_count_of_the_shipped_patterns_is_valid(config, tmp_path):
+    """``foldopt sweep configs/bauhaus_hat.yaml --grid creases.count=2,3,4,6`` (the
+    issue's command) plans every point: the shipped configs leave the assignment to
+    its default, which alternates whatever the count. An explicit list of the wrong
+    length is refused in one line that says so, with nothing written."""
+    spec = Path(__file__).resolve().parents[1] / "configs" / config
+    runner = CliRunner()
+    out = runner.invoke(app, ["sweep", str(spec), "--grid", "material.K=5,20,50",
+                              "--grid", "creases.count=2,3,4,6", "--dry-run",
+                              "--out", str(tmp_path / "a")])
+    assert out.exit_code == 0, out.output
+    assert "12 points" in out.output and "all specs valid" in out.output
+    out = runner.invoke(app, ["sweep", str(spec), "--grid", "creases.count=2,3",
+                              "--set", "creases.assignment=[M,V,M,V,M]",
+                              "--out", str(tmp_path / "b")])
+    assert out.exit_code == 2
+    assert "creases.assignment" in out.output and "left out" in out.output
+    assert not (tmp_path / "b").exists()
