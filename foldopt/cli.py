@@ -110,11 +110,15 @@ def _shape_line(result, system=None) -> str:
 def crease_table(result) -> Table:
     """One row per crease of a pattern (:func:`foldopt.result.crease_rows`): its
     arc-length range, closed or open, mountain or valley, its fold angle (min / mean /
-    max, unsigned), its largest torsion and its share of the pattern's total energy."""
-    from foldopt.result import crease_rows
+    max, unsigned), its largest torsion and its share of the pattern's total energy.
+    A result with units shows its lengths and torsions in its length unit."""
+    from foldopt.result import crease_rows, in_physical_units, length_unit
 
+    result = in_physical_units(result)
+    unit = length_unit(result)
+    title = f"creases (s in {unit}, tau in 1/{unit})" if unit else "creases"
     table = Table(show_header=True, header_style="bold", box=None, pad_edge=False,
-                  title="creases", title_justify="left")
+                  title=title, title_justify="left")
     for name, justify in (("crease", "right"), ("s", "left"), ("closed", "left"),
                           ("M/V", "left"), ("gamma min", "right"), ("mean", "right"),
                           ("max (rad)", "right"), ("|tau| max", "right"),

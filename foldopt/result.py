@@ -574,10 +574,14 @@ def in_physical_units(result: Result) -> Result:
     if system is None or result.metadata.get("arrays") == "physical":
         return result
     L = system.length_scale
+    creases = tuple(
+        replace(c, offset=c.offset * L, solution=_physical_configuration(c.solution, system),
+                baseline=_physical_configuration(c.baseline, system))
+        for c in result.creases)
     return replace(
         result, s0=result.s0 * L, s1=result.s1 * L,
         solution=_physical_configuration(result.solution, system),
-        baseline=_physical_configuration(result.baseline, system),
+        baseline=_physical_configuration(result.baseline, system), creases=creases,
         metadata={**result.metadata, "arrays": "physical"}, units=system,
         curve=None if result.curve is None else replace(result.curve,
                                                         points=result.curve.points * L),

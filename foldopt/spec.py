@@ -27,6 +27,7 @@ with their units); the parsed :class:`Spec` is nondimensional all the same
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import re
@@ -331,6 +332,8 @@ class UnitsSpec:
         ``fold.tau`` coefficients per length unit.
     material : dict
         The ``material`` section to write back (name, values in SI with their units).
+    spacing : tuple of float
+        ``creases.spacing`` in the length unit (several creases; empty for one).
     """
 
     system: un.UnitSystem
@@ -343,6 +346,7 @@ class UnitsSpec:
     one_width: bool
     tau: tuple[float, ...]
     material: dict
+    spacing: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -502,6 +506,9 @@ class Spec:
         })
         if self.creases is not None:
             data["creases"] = self.creases.to_dict()
+            if u:  # the spacing as given, in the length unit; K follows from the material
+                data["creases"]["spacing"] = list(u.spacing)
+                del data["creases"]["K"]
         return data
 
     def to_yaml(self) -> str:
@@ -1156,7 +1163,12 @@ def parse_spec(mapping: Mapping, *, default_name: str = "foldopt",
         crease, sheet, material, fold, units_spec = _nondimensional(
             unit[0], sections, crease, sheet, material, fold, values, material_name, grid,
             described)
-    creases = _parse_creases(sections["creases"], crease, sheet, material, grid, unit)
+    creases = _parse_creases(sections["creases"], crease, sheet, material, grid, units_spec)
+    if creases is not None and units_spec is not None:
+        given = tuple(d * units_spec.system.length_scale for d in creases.spacing)
+        system = dataclasses.replace(units_spec.system,
+                                     min_width=min(units_spec.system.min_width, *given))
+        units_spec = dataclasses.replace(units_spec, system=system, spacing=given)
     return Spec(
         name=spec_name,
         crease=crease,
@@ -1182,17 +1194,19 @@ def _per_crease(value: Any, key: str, count: int, default: float, read) -> tuple
 
 
 def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
-                   material: MaterialSpec, grid: list[float], unit) -> CreasesSpec | None:
-    """The ``creases`` section, or None for one crease (today's single-crease spec)."""
+                   material: MaterialSpec, grid: list[float],
+                   units: UnitsSpec | None) -> CreasesSpec | None:
+    """The ``creases`` section, or None for one crease (today's single-crease spec).
+
+    With ``units`` the spacings are lengths (a number in the spec's unit, or with its
+    own unit), returned over the length scale like every length of the model, and ``K``
+    is the material's for every crease."""
     if not section:
         return None
     count = section.get("count")
     count = 1 if count is None else _integer(count, "creases.count", 1, MAX_CREASES)
     if count == 1:
         return None  # one crease: exactly the single-crease spec
-    if unit is not None:
-        raise SpecError("creases", "several creases take a nondimensional spec (no units) "
-                        "for now")
     family = section.get("family", "concentric" if crease.closed else "parallel")
     if family not in CREASE_FAMILIES:
         raise SpecError("creases.family", f"must be one of {', '.join(CREASE_FAMILIES)}, "
@@ -1205,15 +1219,25 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
     if spacing is None:
         raise SpecError("creases.spacing", "required: the distance between neighbouring "
                         "creases, a number or a list of count - 1")
-    spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0, _number)
+    if units is None:
+        spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0, _number)
+    else:
+        metres = units.system.metres_per_unit
+        spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0,
+                               lambda v, k: _length(v, k, metres))
     if any(not d > 0 for d in spacings):
         raise SpecError("creases.spacing", f"every spacing must be > 0, got {list(spacings)}")
+    if units is not None:
+        spacings = tuple(d / units.system.length_scale for d in spacings)
     for key, width in (("sheet.width_left", sheet.width_left),
                        ("sheet.width_right", sheet.width_right)):
         values = width(grid)
         if np.ptp(values) > 1e-12 * max(1.0, float(np.max(np.abs(values)))):
             raise SpecError(key, "with several creases the bands inside the first and "
                             "outside the last crease are constant widths (numbers)")
+    if units is not None and section.get("K") is not None:
+        raise SpecError("creases.K", "with units every crease's K follows from the material "
+                        "(material.crease_stiffness); per-crease K needs a nondimensional spec")
     K = _per_crease(section.get("K"), "creases.K", count, material.K, _number)
     if any(not k >= 0 for k in K):
         raise SpecError("creases.K", f"every K must be >= 0, got {list(K)}")

@@ -140,3 +140,18 @@ def test_multi_crease_study_page_is_complete():
     assert len(tables) >= 5
     for name, body in tables:
         assert body.startswith("| "), name
+
+
+def test_whole_specs_shown_in_the_pattern_and_units_pages_are_valid():
+    """The YAML blocks of docs/multi-crease.md and docs/units.md that are whole specs
+    (they start with ``name:``) parse, so that a reader can copy them."""
+    from foldopt.spec import spec_from_yaml
+
+    blocks = []
+    for page in ("multi-crease.md", "units.md"):
+        text = (ROOT / "docs" / page).read_text()
+        blocks += [b for b in re.findall(r"```yaml\n(.*?)```", text, re.S)
+                   if b.startswith("name:")]
+    assert any("creases:" in b and "units:" in b for b in blocks)
+    for b in blocks:
+        spec_from_yaml(b)

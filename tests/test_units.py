@@ -501,3 +501,81 @@ def test_figures_label_axes_in_the_unit(pp_mm):
     # the data are in mm: the flat sheet spans 180 mm
     x = np.concatenate([pp_mm.solution.left.edge_xy[:, 0], pp_mm.solution.right.edge_xy[:, 0]])
     assert np.ptp(x) == pytest.approx(180, abs=1e-6)
+
+
+# --------------------------------------------------------------------------------------
+# Several creases with units
+# --------------------------------------------------------------------------------------
+
+#: conftest's small pleat (radius 2, length 2, bands and spacing 0.3) at 50 mm per model
+#: unit: radius 100 mm, length 100 mm, bands 15 mm, spacing 1.5 cm (a unit of its own)
+PLEAT_MM = f"""
+name: pleat_mm
+units: {{length: mm, scale: 50}}
+crease: {{kappa_g: 1/100, s: [0, 100]}}
+sheet: {{width: 15}}
+creases: {{count: 3, family: parallel, spacing: 1.5 cm}}
+material: {{thickness: {T} m, youngs_modulus: {E} Pa, poisson_ratio: {NU},
+           crease_stiffness: {KC} N*m/m, gamma0: 90 deg}}
+fold: {{mode: natural}}
+basis: {{degree: 2, nodes: 16}}
+solver: {{grid_points: 41}}
+"""
+
+
+def test_pattern_with_units_is_the_model_pattern_at_its_size(tmp_path, app):
+    """A pattern in millimetres is the nondimensional pattern with the material's K,
+    scaled: the same model energies of every crease, positions x 50 mm, energies x B/2
+    (the documented mapping), every crease's arc length and the SVG at true size."""
+    from conftest import PLEAT
+
+    from foldopt.result import crease_rows
+    from foldopt.spec import parse_spec
+    from foldopt.store import write_result
+
+    spec = spec_from_yaml(PLEAT_MM)
+    system = spec.units.system
+    assert spec.creases.spacing == pytest.approx((0.3, 0.3), rel=1e-15)
+    assert system.min_width == 15 and spec.units.spacing == pytest.approx((15, 15))
+    assert spec_from_yaml(spec.to_yaml()) == spec  # the spacing written back as given
+    mm = run(PLEAT_MM)
+    model = dict(PLEAT, material={"K": system.K, "gamma0": "pi/2"})
+    model["creases"] = {k: v for k, v in PLEAT["creases"].items() if k != "assignment"}
+    nd = run(parse_spec(model).to_yaml())
+    assert len(mm.creases) == 3
+    for a, b in zip(mm.creases, nd.creases, strict=True):
+        np.testing.assert_allclose(_energies(a.solution), _energies(b.solution), rtol=1e-9)
+    shown = in_physical_units(mm)
+    for a, b in zip(shown.creases, nd.creases, strict=True):
+        assert a.offset == pytest.approx(50 * b.offset, rel=1e-12)
+        np.testing.assert_allclose(a.solution.fields.crease_xyz,
+                                   50 * b.solution.fields.crease_xyz, atol=1e-7)
+        assert a.solution.energy.total == pytest.approx(
+            B_PP / 2 * b.solution.energy.total, rel=1e-9)
+    assert shown.energy.total == pytest.approx(B_PP / 2 * nd.energy.total, rel=1e-9)
+    # radius-100 mm arc of 1 rad and its offsets 15 and 30 mm outwards
+    assert [r["s1"] for r in crease_rows(shown)] == pytest.approx([100, 115, 130], rel=1e-9)
+
+    h5 = write_result(mm, tmp_path / "p.h5")
+    svg = tmp_path / "p.svg"
+    out = CliRunner().invoke(app, ["export", str(h5), "--pattern", str(svg)])
+    assert out.exit_code == 0, out.output
+    root = ET.parse(svg).getroot()
+    for k, length in enumerate((100, 115, 130)):
+        d = root.find(f".//{{http://www.w3.org/2000/svg}}path[@id='crease-{k}']").get("d")
+        pts = np.array([[float(v) for v in p.split(",")]
+                        for p in d[2:].replace("Z", "").split(" L ")])
+        assert np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() == pytest.approx(
+            length, rel=2e-3)  # a polyline through the arc
+    out = CliRunner().invoke(app, ["info", str(h5)])
+    assert out.exit_code == 0 and "creases (s in mm, tau in 1/mm)" in out.output
+    assert "0..115" in out.output
+
+
+def test_pattern_with_units_refuses_a_per_crease_K():
+    with pytest.raises(SpecError, match="follows from the material") as info:
+        spec_from_yaml(PLEAT_MM.replace("spacing: 1.5 cm", "spacing: 15, K: [1, 2, 3]"))
+    assert info.value.key == "creases.K"
+    with pytest.raises(SpecError, match="is a pressure") as info:
+        spec_from_yaml(PLEAT_MM.replace("spacing: 1.5 cm", "spacing: 15 GPa"))
+    assert info.value.key == "creases.spacing"
