@@ -300,6 +300,61 @@ def angles_figure(cases: list[Case], labels: list[str], title: str, name: str) -
     return save(fig, name)
 
 
+def degree_table(hats: list[Case], counts: list[int], limit: float) -> None:
+    """The hats of 2 to 4 circles solved again at higher basis degrees: how far the
+    degree of the study (the shipped config's 6) is from converged, in the energy and
+    in every circle's fold angle; and a figure of the fold angles along the circles."""
+    base = int(load("bauhaus_hat.yaml")["basis"]["degree"])
+    rows, series = [], {}
+    for n, c in zip(counts, hats, strict=True):
+        if n not in HAT_DEGREES or not c.converged:
+            continue
+        cases = {base: c}
+        for d in HAT_DEGREES[n]:
+            m = hat(n, limit)
+            m["basis"] = {**m["basis"], "degree": d}
+            cases[d] = solve(f"hat, {n} circles, degree {d}", m)
+        series[n] = cases
+        top = cases[max(cases)]
+        for d, cd in cases.items():
+            r = cd.result
+            if r is None:
+                rows.append([f"{n} circles", str(d), "failed", *["-"] * 5])
+                continue
+            change = ("-" if not top.converged or d == max(cases) else
+                      f"{100 * (r.energy.total / top.result.energy.total - 1):+.2f} %")
+            rows.append([f"{n} circles", str(d), r.status, f"{r.energy.total:.4f}", change,
+                         " / ".join(f3(x["gamma_mean"]) for x in crease_rows(r)),
+                         f3(max(x["tau_max_abs"] for x in crease_rows(r))),
+                         f"{cd.seconds:.0f}"])
+    table("hat-degree", ["case", "basis degree", "outcome", "E total",
+                         "E against the highest degree", "gamma mean, circle by circle",
+                         "max abs tau", "wall time (s)"], rows)
+    if not series:
+        return
+    fig, axes = plt.subplots(len(series), 1, figsize=(10, 3.6 * len(series)), squeeze=False)
+    for ax, (n, cases) in zip(axes[:, 0], series.items(), strict=True):
+        for j, (d, cd) in enumerate(sorted(cases.items())):
+            if not cd.converged:
+                continue
+            for k, cr in enumerate(pattern_creases(cd.result)):
+                f = cr.unsigned().solution.fields
+                ax.plot(f.s, f.gamma, color=f"C{j}", lw=1.4, ls=("-", "--", "-.", ":")[k % 4],
+                        label=f"degree {d}" if k == 0 else None)
+        ax.set_title(f"{n} circles: fold angle of every circle (line style: circle 0, 1, ...)",
+                     fontsize=10)
+        ax.set_ylabel("fold angle |gamma| (rad)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=9)
+    axes[-1, 0].set_xlabel("arc length s along each circle")
+    fig.tight_layout()
+    save(fig, "hat_degree.png")
+
+
+#: the hats solved again at higher degrees (number of circles: degrees)
+HAT_DEGREES = {2: (8, 10), 3: (8, 10), 4: (8,)}
+
+
 def material_figure(grid: dict[tuple[float, str], Case]) -> Path:
     """Mean fold angle / gamma0 and the energy reduction against K (a line per gamma0)
     and against gamma0 (a line per K), converged solves only."""
@@ -366,7 +421,7 @@ def dias_figure(checks: list[tuple[str, dict]]) -> Path:
 
 # -- the study -------------------------------------------------------------------------
 
-def main(quick: bool = False) -> None:
+def main(quick: bool = False, most_circles: int = 8) -> None:
     t_start = time.perf_counter()
 
     print("1. the curved pleat, 2 to 5 creases (K = 50, gamma0 = pi/2)", flush=True)
@@ -412,7 +467,7 @@ def main(quick: bool = False) -> None:
     print("3. the Bauhaus hat, concentric circles", flush=True)
     limit = HAT_TIME_LIMIT[quick]
     hats, hat_counts = [], []
-    for n in ([2, 3] if quick else range(2, 9)):
+    for n in ([2, 3] if quick else range(2, most_circles + 1)):
         c = solve(f"hat, {n} circles", hat(n, limit))
         hats.append(c)
         hat_counts.append(n)
@@ -427,6 +482,9 @@ def main(quick: bool = False) -> None:
             save(crease_fields_figure(c.result), f"hat_{n}_fields.png")
     angles_figure(hats, hat_labels, "Bauhaus hat (K = 100, gamma0 = pi/2): fold angle and "
                   "torsion crease by crease (converged solves)", "hat_angles.png")
+
+    print("3b. the hat's basis degree", flush=True)
+    degree_table(hats, hat_counts, limit)
 
     print("4. Dias & Santangelo: Gaussian curvature", flush=True)
     circle = load("annulus_circle.yaml")
@@ -484,6 +542,8 @@ if __name__ == "__main__":
     ap.add_argument("--reuse", action="store_true",
                     help="with --store: read back the results already there for the same "
                          "spec instead of solving them again")
+    ap.add_argument("--most-circles", type=int, default=8,
+                    help="the full run's largest hat (default 8)")
     args = ap.parse_args()
     study_cases.STORE.update(dir=args.store, reuse=args.reuse)
-    main(args.quick)
+    main(args.quick, args.most_circles)
