@@ -50,6 +50,8 @@ KS = [5, 20, 50]
 GAMMA0S = [("pi/3", PI / 3), ("pi/2", PI / 2), ("2*pi/3", 2 * PI / 3)]
 #: seconds a pleat solve may take (the 3-crease pleat takes 20-50 s here)
 PLEAT_TIME_LIMIT = 240.0
+#: ... and the 5-crease pleat (221 s on a quiet machine; 240 s stopped it on a busy one)
+PLEAT_5_TIME_LIMIT = 900.0
 #: seconds a hat solve may take (--quick / full run)
 HAT_TIME_LIMIT = {True: 300.0, False: 2400.0}
 
@@ -63,7 +65,7 @@ def pleat(count: int = 3, K: float = 50, gamma0: str = "pi/2") -> dict:
     m["creases"]["count"] = count
     m["creases"].pop("assignment", None)  # the default alternates M, V, M, ...
     m["material"] = {"K": K, "gamma0": gamma0}
-    m["solver"] = {"time_limit": PLEAT_TIME_LIMIT}
+    m["solver"] = {"time_limit": PLEAT_TIME_LIMIT if count < 5 else PLEAT_5_TIME_LIMIT}
     return m
 
 
@@ -142,7 +144,8 @@ def mid_surface_check(result: Result, spacing: float, closed: bool) -> dict | No
             "K_mean": float(km.mean()), "K_min": float(km.min()), "K_max": float(km.max()),
             "mtau2_mean": float(-t2.mean()), "mtau2_min": float(-t2.max()),
             "mtau2_max": float(-t2.min()),
-            "rms_diff": float(np.sqrt(np.mean((km + t2) ** 2)))}
+            "rms_diff": float(np.sqrt(np.mean((km + t2) ** 2))),
+            "corr": float(np.corrcoef(km.ravel(), -t2.ravel())[0, 1])}
 
 
 def saddle_check(result: Result) -> dict | None:
@@ -351,6 +354,34 @@ def degree_table(hats: list[Case], counts: list[int], limit: float) -> None:
     save(fig, "hat_degree.png")
 
 
+#: the 3-circle hat's other materials: (K, gamma0) beside the shipped (100, pi/2)
+HAT_MATERIALS = [(30, "pi/2"), (300, "pi/2"), (100, "pi/3"), (100, "2*pi/3")]
+
+
+def hat_material(shipped: Case | None, limit: float) -> None:
+    """The 3-circle hat with another K or gamma0, one at a time: its outcome, energy and
+    every circle's mean fold angle against gamma0."""
+    rows = []
+    cases = [((100, "pi/2"), shipped)] if shipped is not None else []
+    for K, g in HAT_MATERIALS:
+        m = hat(3, limit)
+        m["material"] = {"K": K, "gamma0": g}
+        cases.append(((K, g), solve(f"hat, 3 circles, K = {K}, gamma0 = {g}", m)))
+    for (K, g), c in sorted(cases, key=lambda kc: (kc[0][1], kc[0][0])):
+        r, g0 = c.result, dict(GAMMA0S)[g]
+        if r is None:
+            rows.append([str(K), g.replace("*", " "), "failed", *["-"] * 5])
+            continue
+        cr = crease_rows(r)
+        rows.append([str(K), g.replace("*", " "), r.status, f"{r.energy.total:.4f}",
+                     " / ".join(f3(d["gamma_mean"] / g0) for d in cr),
+                     f3(max(d["tau_max_abs"] for d in cr)), f"{height_range(r):.3f}",
+                     f"{c.seconds:.0f}"])
+    table("hat-material", ["K", "gamma0", "outcome", "E total",
+                           "gamma mean / gamma0, circle by circle", "max abs tau",
+                           "height range", "wall time (s)"], rows)
+
+
 #: the hats solved again at higher degrees (number of circles: degrees)
 HAT_DEGREES = {2: (8, 10), 3: (8, 10), 4: (8,)}
 
@@ -401,7 +432,7 @@ def material_figure(grid: dict[tuple[float, str], Case]) -> Path:
 
 
 def dias_figure(checks: list[tuple[str, dict]]) -> Path:
-    fig, axes = plt.subplots(1, len(checks), figsize=(6.5 * len(checks), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(checks), figsize=(6.5 * len(checks), 5.4), squeeze=False)
     for ax, (lab, d) in zip(axes[0], checks, strict=True):
         for j in range(d["K_mid"].shape[0]):
             ax.plot(d["u"], d["K_mid"][j], color=f"C{j}",
@@ -412,7 +443,8 @@ def dias_figure(checks: list[tuple[str, dict]]) -> Path:
         ax.set_ylabel("Gaussian curvature")
         ax.set_title(lab, fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        # below the axes: inside, it covers the curves of the hat
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.suptitle("Dias & Santangelo (EPL 2012): mid-surface Gaussian curvature against "
                  "-tau^2", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
@@ -483,6 +515,9 @@ def main(quick: bool = False, most_circles: int = 8) -> None:
     angles_figure(hats, hat_labels, "Bauhaus hat (K = 100, gamma0 = pi/2): fold angle and "
                   "torsion crease by crease (converged solves)", "hat_angles.png")
 
+    print("3c. the 3-circle hat: K and gamma0", flush=True)
+    hat_material(hats[hat_counts.index(3)] if 3 in hat_counts else None, limit)
+
     print("3b. the hat's basis degree", flush=True)
     degree_table(hats, hat_counts, limit)
 
@@ -516,11 +551,12 @@ def main(quick: bool = False, most_circles: int = 8) -> None:
             mid_rows.append([name, f"{m['K_mean']:.2e}", f"{m['K_min']:.2e} .. {m['K_max']:.2e}",
                              f"{m['mtau2_mean']:.2e}",
                              f"{m['mtau2_min']:.2e} .. {m['mtau2_max']:.2e}",
-                             f"{m['rms_diff']:.2e}"])
+                             f"{m['rms_diff']:.2e}", f"{m['corr']:.3f}"])
     table("sheet-curvature", ["fold", "mesh vertices inside strips", "max abs K (angle defect)",
                               "mean abs K", "max tau^2 on the creases"], rows)
     table("mid-surface", ["fold", "mid-surface K, mean", "K range",
-                          "-tau^2, mean", "-tau^2 range", "rms (K + tau^2)"], mid_rows)
+                          "-tau^2, mean", "-tau^2 range", "rms (K + tau^2)",
+                          "correlation of K and -tau^2"], mid_rows)
     table("saddle", ["fold", "mid-surface quadric: K at the centre", "fit rms",
                      "its height range", "-tau^2, mean over the creases", "-tau^2 range"],
           saddle_rows)
