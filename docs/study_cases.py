@@ -54,23 +54,33 @@ def solve(label: str, mapping: dict, base_dir: Path = ROOT / "configs") -> Case:
     line on how it ended.
 
     With ``STORE["dir"]`` set, the result is also written there, with its wall time
-    beside it (``.json``); with ``STORE["reuse"]`` a result already there for the same
-    mapping is read back instead of solved again (a study interrupted after an hour of
-    solves resumes where it stopped)."""
+    beside it (``.json``; for a failed solve the ``.json`` alone, with the message);
+    with ``STORE["reuse"]`` a result already there for the same mapping is read back
+    instead of solved again (a study interrupted after an hour of solves resumes where
+    it stopped). The results are those of the code that solved them."""
     spec = parse_spec(mapping, default_name=label, base_dir=base_dir)
     path = _stored(label, mapping)
-    if path is not None and STORE["reuse"] and path.exists():
+    if path is not None and STORE["reuse"] and path.with_suffix(".json").exists():
+        kept = json.loads(path.with_suffix(".json").read_text())
+        if "error" in kept:  # a failed solve is kept too: its message and time
+            case = Case(label, None, kept["seconds"], kept["error"])
+            print(f"  {label}: FAILED after {case.seconds:.0f} s (read back from "
+                  f"{path.with_suffix('.json').name}): {case.error}", flush=True)
+            return case
         result = read_result(path)
-        seconds = json.loads(path.with_suffix(".json").read_text())["seconds"]
-        case = Case(label, result, seconds)
+        case = Case(label, result, kept["seconds"])
         print(f"  {label}: {result.status}, E = {result.energy.total:.4f} (read back from "
-              f"{path.name}; solved in {seconds:.0f} s)", flush=True)
+              f"{path.name}; solved in {case.seconds:.0f} s)", flush=True)
         return case
     t = time.perf_counter()
     try:
         result = run(spec)
     except InfeasibleStartError as exc:
         case = Case(label, None, time.perf_counter() - t, str(exc))
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.with_suffix(".json").write_text(json.dumps({"seconds": case.seconds,
+                                                             "error": case.error}))
         print(f"  {label}: FAILED after {case.seconds:.0f} s: {case.error}", flush=True)
         return case
     case = Case(label, result, time.perf_counter() - t)
