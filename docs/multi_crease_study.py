@@ -50,8 +50,10 @@ KS = [5, 20, 50]
 GAMMA0S = [("pi/3", PI / 3), ("pi/2", PI / 2), ("2*pi/3", 2 * PI / 3)]
 #: seconds a pleat solve may take (the 3-crease pleat takes 20-50 s here)
 PLEAT_TIME_LIMIT = 240.0
+#: ... and the 5-crease pleat (221 s on a quiet machine; 240 s stopped it on a busy one)
+PLEAT_5_TIME_LIMIT = 900.0
 #: seconds a hat solve may take (--quick / full run)
-HAT_TIME_LIMIT = {True: 150.0, False: 600.0}
+HAT_TIME_LIMIT = {True: 300.0, False: 2400.0}
 
 
 def load(name: str) -> dict:
@@ -63,7 +65,7 @@ def pleat(count: int = 3, K: float = 50, gamma0: str = "pi/2") -> dict:
     m["creases"]["count"] = count
     m["creases"].pop("assignment", None)  # the default alternates M, V, M, ...
     m["material"] = {"K": K, "gamma0": gamma0}
-    m["solver"] = {"time_limit": PLEAT_TIME_LIMIT}
+    m["solver"] = {"time_limit": PLEAT_TIME_LIMIT if count < 5 else PLEAT_5_TIME_LIMIT}
     return m
 
 
@@ -71,9 +73,7 @@ def hat(count: int, time_limit: float) -> dict:
     m = load("bauhaus_hat.yaml")
     m["creases"]["count"] = count
     m["creases"].pop("assignment", None)
-    # the bands of the study: 0.1 inside the first circle and outside the last (the
-    # shipped config now has a 0.05 outer band, with which 4 circles converge)
-    m["sheet"] = {"width": 0.1}
+    # the shipped bands: 0.1 inside the first circle, 0.05 outside the last
     m["solver"] = {"time_limit": time_limit}
     return m
 
@@ -144,7 +144,8 @@ def mid_surface_check(result: Result, spacing: float, closed: bool) -> dict | No
             "K_mean": float(km.mean()), "K_min": float(km.min()), "K_max": float(km.max()),
             "mtau2_mean": float(-t2.mean()), "mtau2_min": float(-t2.max()),
             "mtau2_max": float(-t2.min()),
-            "rms_diff": float(np.sqrt(np.mean((km + t2) ** 2)))}
+            "rms_diff": float(np.sqrt(np.mean((km + t2) ** 2))),
+            "corr": float(np.corrcoef(km.ravel(), -t2.ravel())[0, 1])}
 
 
 def saddle_check(result: Result) -> dict | None:
@@ -302,6 +303,89 @@ def angles_figure(cases: list[Case], labels: list[str], title: str, name: str) -
     return save(fig, name)
 
 
+def degree_table(hats: list[Case], counts: list[int], limit: float) -> None:
+    """The hats of 2 to 4 circles solved again at higher basis degrees: how far the
+    degree of the study (the shipped config's 6) is from converged, in the energy and
+    in every circle's fold angle; and a figure of the fold angles along the circles."""
+    base = int(load("bauhaus_hat.yaml")["basis"]["degree"])
+    rows, series = [], {}
+    for n, c in zip(counts, hats, strict=True):
+        if n not in HAT_DEGREES or not c.converged:
+            continue
+        cases = {base: c}
+        for d in HAT_DEGREES[n]:
+            m = hat(n, limit)
+            m["basis"] = {**m["basis"], "degree": d}
+            cases[d] = solve(f"hat, {n} circles, degree {d}", m)
+        series[n] = cases
+        top = cases[max(cases)]
+        for d, cd in cases.items():
+            r = cd.result
+            if r is None:
+                rows.append([f"{n} circles", str(d), "failed", *["-"] * 5])
+                continue
+            change = ("-" if not top.converged or d == max(cases) else
+                      f"{100 * (r.energy.total / top.result.energy.total - 1):+.2f} %")
+            rows.append([f"{n} circles", str(d), r.status, f"{r.energy.total:.4f}", change,
+                         " / ".join(f3(x["gamma_mean"]) for x in crease_rows(r)),
+                         f3(max(x["tau_max_abs"] for x in crease_rows(r))),
+                         f"{cd.seconds:.0f}"])
+    table("hat-degree", ["case", "basis degree", "outcome", "E total",
+                         "E against the highest degree", "gamma mean, circle by circle",
+                         "max abs tau", "wall time (s)"], rows)
+    if not series:
+        return
+    fig, axes = plt.subplots(len(series), 1, figsize=(10, 3.6 * len(series)), squeeze=False)
+    for ax, (n, cases) in zip(axes[:, 0], series.items(), strict=True):
+        for j, (d, cd) in enumerate(sorted(cases.items())):
+            if not cd.converged:
+                continue
+            for k, cr in enumerate(pattern_creases(cd.result)):
+                f = cr.unsigned().solution.fields
+                ax.plot(f.s, f.gamma, color=f"C{j}", lw=1.4, ls=("-", "--", "-.", ":")[k % 4],
+                        label=f"degree {d}" if k == 0 else None)
+        ax.set_title(f"{n} circles: fold angle of every circle (line style: circle 0, 1, ...)",
+                     fontsize=10)
+        ax.set_ylabel("fold angle |gamma| (rad)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=9)
+    axes[-1, 0].set_xlabel("arc length s along each circle")
+    fig.tight_layout()
+    save(fig, "hat_degree.png")
+
+
+#: the 3-circle hat's other materials: (K, gamma0) beside the shipped (100, pi/2)
+HAT_MATERIALS = [(30, "pi/2"), (300, "pi/2"), (100, "pi/3"), (100, "2*pi/3")]
+
+
+def hat_material(shipped: Case | None, limit: float) -> None:
+    """The 3-circle hat with another K or gamma0, one at a time: its outcome, energy and
+    every circle's mean fold angle against gamma0."""
+    rows = []
+    cases = [((100, "pi/2"), shipped)] if shipped is not None else []
+    for K, g in HAT_MATERIALS:
+        m = hat(3, limit)
+        m["material"] = {"K": K, "gamma0": g}
+        cases.append(((K, g), solve(f"hat, 3 circles, K = {K}, gamma0 = {g}", m)))
+    for (K, g), c in sorted(cases, key=lambda kc: (kc[0][1], kc[0][0])):
+        r, g0 = c.result, dict(GAMMA0S)[g]
+        if r is None:
+            rows.append([str(K), g.replace("*", " "), "failed", *["-"] * 5])
+            continue
+        cr = crease_rows(r)
+        rows.append([str(K), g.replace("*", " "), r.status, f"{r.energy.total:.4f}",
+                     " / ".join(f3(d["gamma_mean"] / g0) for d in cr),
+                     f3(max(d["tau_max_abs"] for d in cr)), f"{height_range(r):.3f}",
+                     f"{c.seconds:.0f}"])
+    table("hat-material", ["K", "gamma0", "outcome", "E total",
+                           "gamma mean / gamma0, circle by circle", "max abs tau",
+                           "height range", "wall time (s)"], rows)
+
+
+#: the hats solved again at higher degrees (number of circles: degrees)
+HAT_DEGREES = {2: (8, 10), 3: (8, 10), 4: (8,)}
+
+
 def material_figure(grid: dict[tuple[float, str], Case]) -> Path:
     """Mean fold angle / gamma0 and the energy reduction against K (a line per gamma0)
     and against gamma0 (a line per K), converged solves only."""
@@ -348,7 +432,7 @@ def material_figure(grid: dict[tuple[float, str], Case]) -> Path:
 
 
 def dias_figure(checks: list[tuple[str, dict]]) -> Path:
-    fig, axes = plt.subplots(1, len(checks), figsize=(6.5 * len(checks), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(checks), figsize=(6.5 * len(checks), 5.4), squeeze=False)
     for ax, (lab, d) in zip(axes[0], checks, strict=True):
         for j in range(d["K_mid"].shape[0]):
             ax.plot(d["u"], d["K_mid"][j], color=f"C{j}",
@@ -359,7 +443,8 @@ def dias_figure(checks: list[tuple[str, dict]]) -> Path:
         ax.set_ylabel("Gaussian curvature")
         ax.set_title(lab, fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        # below the axes: inside, it covers the curves of the hat
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.suptitle("Dias & Santangelo (EPL 2012): mid-surface Gaussian curvature against "
                  "-tau^2", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
@@ -368,7 +453,7 @@ def dias_figure(checks: list[tuple[str, dict]]) -> Path:
 
 # -- the study -------------------------------------------------------------------------
 
-def main(quick: bool = False) -> None:
+def main(quick: bool = False, most_circles: int = 8) -> None:
     t_start = time.perf_counter()
 
     print("1. the curved pleat, 2 to 5 creases (K = 50, gamma0 = pi/2)", flush=True)
@@ -414,7 +499,7 @@ def main(quick: bool = False) -> None:
     print("3. the Bauhaus hat, concentric circles", flush=True)
     limit = HAT_TIME_LIMIT[quick]
     hats, hat_counts = [], []
-    for n in ([2, 3] if quick else range(2, 9)):
+    for n in ([2, 3] if quick else range(2, most_circles + 1)):
         c = solve(f"hat, {n} circles", hat(n, limit))
         hats.append(c)
         hat_counts.append(n)
@@ -429,6 +514,12 @@ def main(quick: bool = False) -> None:
             save(crease_fields_figure(c.result), f"hat_{n}_fields.png")
     angles_figure(hats, hat_labels, "Bauhaus hat (K = 100, gamma0 = pi/2): fold angle and "
                   "torsion crease by crease (converged solves)", "hat_angles.png")
+
+    print("3c. the 3-circle hat: K and gamma0", flush=True)
+    hat_material(hats[hat_counts.index(3)] if 3 in hat_counts else None, limit)
+
+    print("3b. the hat's basis degree", flush=True)
+    degree_table(hats, hat_counts, limit)
 
     print("4. Dias & Santangelo: Gaussian curvature", flush=True)
     circle = load("annulus_circle.yaml")
@@ -460,11 +551,12 @@ def main(quick: bool = False) -> None:
             mid_rows.append([name, f"{m['K_mean']:.2e}", f"{m['K_min']:.2e} .. {m['K_max']:.2e}",
                              f"{m['mtau2_mean']:.2e}",
                              f"{m['mtau2_min']:.2e} .. {m['mtau2_max']:.2e}",
-                             f"{m['rms_diff']:.2e}"])
+                             f"{m['rms_diff']:.2e}", f"{m['corr']:.3f}"])
     table("sheet-curvature", ["fold", "mesh vertices inside strips", "max abs K (angle defect)",
                               "mean abs K", "max tau^2 on the creases"], rows)
     table("mid-surface", ["fold", "mid-surface K, mean", "K range",
-                          "-tau^2, mean", "-tau^2 range", "rms (K + tau^2)"], mid_rows)
+                          "-tau^2, mean", "-tau^2 range", "rms (K + tau^2)",
+                          "correlation of K and -tau^2"], mid_rows)
     table("saddle", ["fold", "mid-surface quadric: K at the centre", "fit rms",
                      "its height range", "-tau^2, mean over the creases", "-tau^2 range"],
           saddle_rows)
@@ -481,4 +573,13 @@ if __name__ == "__main__":
     ap.add_argument("--quick", action="store_true",
                     help="K x gamma0 as two lines instead of the grid; the hat with 2 and 3 "
                          "circles only (about 10 minutes)")
-    main(ap.parse_args().quick)
+    ap.add_argument("--store", type=Path, default=None,
+                    help="keep every result in this folder (e.g. runs/multi_crease_study)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="with --store: read back the results already there for the same "
+                         "spec instead of solving them again")
+    ap.add_argument("--most-circles", type=int, default=8,
+                    help="the full run's largest hat (default 8)")
+    args = ap.parse_args()
+    study_cases.STORE.update(dir=args.store, reuse=args.reuse)
+    main(args.quick, args.most_circles)

@@ -355,6 +355,26 @@ def test_pattern_figures(pleat, tmp_path):
     assert all(p.stat().st_size > 10_000 for p in written)
 
 
+def test_no_two_creases_are_drawn_alike(pleat):
+    """The fields figure tells the creases apart by colour (mountain / valley), line
+    style and, from the fifth crease on, a marker: up to 24 creases, even all of one
+    assignment, never share all three (before, creases 0 and 4 were drawn alike)."""
+    from foldopt.plots_pattern import crease_fields_figure, crease_line_style
+
+    def look(kw):
+        return kw["color"], kw["linestyle"], kw.get("marker", "")
+
+    for assignment in (lambda i: "M", lambda i: "MV"[i % 2]):
+        looks = [look(crease_line_style(i, assignment(i), 201)) for i in range(24)]
+        assert len(set(looks)) == 24
+    fig = crease_fields_figure(pleat)
+    lines = fig.axes[0].get_lines()
+    assert [ln.get_label() for ln in lines] == ["crease 0 (mountain)", "crease 1 (valley)",
+                                                "crease 2 (mountain)"]
+    drawn = {(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in lines}
+    assert len(drawn) == 3
+
+
 def test_export_command_writes_every_file_and_refuses_dxf(pleat_h5, tmp_path):
     runner = CliRunner()
     files = [tmp_path / n for n in ("h.obj", "h.svg", "h.fold")]
@@ -416,3 +436,24 @@ def test_concentric_svg_has_two_outline_loops(rings, tmp_path):
     ns = {"s": "http://www.w3.org/2000/svg"}
     outline = next(g for g in root.findall("s:g", ns) if g.get("id") == "outline")
     assert [p.get("id") for p in outline.findall("s:path", ns)] == ["outline-0", "outline-1"]
+
+
+@pytest.mark.parametrize("config", ["bauhaus_hat.yaml", "curved_pleat.yaml"])
+def test_a_sweep_over_the_count_of_the_shipped_patterns_is_valid(config, tmp_path):
+    """``foldopt sweep configs/bauhaus_hat.yaml --grid creases.count=2,3,4,6`` (the
+    issue's command) plans every point: the shipped configs leave the assignment to
+    its default, which alternates whatever the count. An explicit list of the wrong
+    length is refused in one line that says so, with nothing written."""
+    spec = Path(__file__).resolve().parents[1] / "configs" / config
+    runner = CliRunner()
+    out = runner.invoke(app, ["sweep", str(spec), "--grid", "material.K=5,20,50",
+                              "--grid", "creases.count=2,3,4,6", "--dry-run",
+                              "--out", str(tmp_path / "a")])
+    assert out.exit_code == 0, out.output
+    assert "12 points" in out.output and "all specs valid" in out.output
+    out = runner.invoke(app, ["sweep", str(spec), "--grid", "creases.count=2,3",
+                              "--set", "creases.assignment=[M,V,M,V,M]",
+                              "--out", str(tmp_path / "b")])
+    assert out.exit_code == 2
+    assert "creases.assignment" in out.output and "left out" in out.output
+    assert not (tmp_path / "b").exists()
