@@ -18,7 +18,6 @@ from test_kernel import BRANCHES, SHEET, _case
 
 import foldopt
 from foldopt import kernel
-from foldopt.discretisation import Points
 from foldopt.energy import EnergyModel
 from foldopt.fields import _SIDE_ARRAYS
 from foldopt.kernel import COMPILED_AFTER, KernelChoiceError, compiled, kernel_setting, rulings
@@ -61,19 +60,12 @@ def test_compiled_kernel_matches_the_reference(branch, seed):
 
     points, values, hits = _case(branch, seed)
     assert hits.sum() >= 20
-    # a ruling whose edge Newton does not settle (the numpy kernel's edge scan) sends the
-    # whole call back to numpy: compare those calls as such, the rest compiled
-    scanned = rulings(SHEET, points, values).exits.fallback
-    if scanned.any():
-        back = kernel_numba.rulings(SHEET, points, values, derivatives=True)
-        assert not isinstance(back, kernel_numba.CompiledRulings)
-        keep = ~scanned
-        points = Points(points.side[keep], points.vander[keep], points.data[:, keep])
-        values = values[:, keep]
+    # rulings whose edge Newton does not settle take the edge scan, compiled too
     for derivatives in (False, True):
         want = rulings(SHEET, points, values, derivatives=derivatives)
         got = kernel_numba.rulings(SHEET, points, values, derivatives=derivatives)
         assert isinstance(got, kernel_numba.CompiledRulings)  # not handed back to numpy
+        assert want.exits.fallback.any()  # the scan is among the compared rulings
         assert np.array_equal(got.exits.through, want.exits.through)
         assert np.array_equal(got.exits.fallback, want.exits.fallback)
         for name in ("density", "upsilon", "length"):
@@ -251,6 +243,29 @@ def test_kernel_choice(monkeypatch):
         assert compiled(COMPILED_AFTER) is not None
         monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numba")
         assert compiled(0) is not None
+    # or once it says it is about to (a large sweep's process), not before
+    monkeypatch.setenv(kernel.KERNEL_VARIABLE, "auto")
+    monkeypatch.setattr(kernel, "_expected", 0)
+    kernel.expect_evaluations(COMPILED_AFTER // 2)
+    assert compiled(COMPILED_AFTER // 2 - 1) is None
+    if kernel.importlib.util.find_spec("numba") is not None:
+        assert compiled(COMPILED_AFTER // 2) is not None
+        kernel.expect_evaluations(COMPILED_AFTER)
+        assert compiled(0) is not None
+    monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numpy")
+    assert compiled(0) is None  # a choice of numpy stands
+
+
+def test_a_large_sweep_asks_for_the_compiled_kernel_and_a_small_one_does_not(monkeypatch):
+    from foldopt.sweep import worker
+
+    asked = []
+    monkeypatch.setattr(kernel, "expect_evaluations", asked.append)
+    for points in (6, 10_000):
+        worker.run_task(worker.PointTask(base={}, pairs=(), name="x", points=points))
+    assert asked == [6 * worker.EVALUATIONS_PER_POINT, 10_000 * worker.EVALUATIONS_PER_POINT]
+    assert 6 * worker.EVALUATIONS_PER_POINT < COMPILED_AFTER
+    assert 50 * worker.EVALUATIONS_PER_POINT >= COMPILED_AFTER
 
 
 def test_cli_refuses_an_unknown_kernel_before_any_work(tmp_path):
