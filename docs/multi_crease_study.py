@@ -367,7 +367,7 @@ def hat_material(shipped: Case | None, limit: float) -> None:
         m = hat(3, limit)
         m["material"] = {"K": K, "gamma0": g}
         cases.append(((K, g), solve(f"hat, 3 circles, K = {K}, gamma0 = {g}", m)))
-    for (K, g), c in sorted(cases, key=lambda kc: (kc[0][1], kc[0][0])):
+    for (K, g), c in sorted(cases, key=lambda kc: (dict(GAMMA0S)[kc[0][1]], kc[0][0])):
         r, g0 = c.result, dict(GAMMA0S)[g]
         if r is None:
             rows.append([str(K), g.replace("*", " "), "failed", *["-"] * 5])
