@@ -397,7 +397,8 @@ def main(quick: bool = False) -> None:
     base.label = "K = 100, gamma0 = pi/2, w = 0.2, 2 lobes"
     print("5. other closed curves", flush=True)
     s_cases, flats, shapes = [], [], []
-    mild_bean(ROOT / "configs" / "shapes" / "mild_bean.csv")
+    if not quick:
+        mild_bean(ROOT / "configs" / "shapes" / "mild_bean.csv")
     shapes = [ellipse(),
               ("bean (bean_points.csv), w = 0.2", drawn("shapes/bean_points.csv")),
               ("bean (bean_points.csv), w = 0.05",

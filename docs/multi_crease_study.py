@@ -322,7 +322,8 @@ def degree_table(hats: list[Case], counts: list[int], limit: float) -> None:
         for d, cd in cases.items():
             r = cd.result
             if r is None:
-                rows.append([f"{n} circles", str(d), "failed", *["-"] * 5])
+                rows.append([f"{n} circles", str(d), "failed", *["-"] * 4,
+                             f"{cd.seconds:.0f}"])
                 continue
             change = ("-" if not top.converged or d == max(cases) else
                       f"{100 * (r.energy.total / top.result.energy.total - 1):+.2f} %")

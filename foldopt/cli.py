@@ -13,7 +13,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -23,6 +23,9 @@ from rich.table import Table
 from foldopt import __version__, cli_figures, cli_materials, cli_report, cli_sweep
 from foldopt.cli_common import Group, err, fail, input_file, out, output_file
 from foldopt.conventions import default_output
+
+if TYPE_CHECKING:  # the result module loads numpy: only when a command needs it
+    from foldopt.result import Result
 
 app = typer.Typer(
     name="foldopt",
@@ -107,7 +110,7 @@ def _shape_line(result, system=None) -> str:
             f"{shape['planar_deviation_max'] * scale:.3g}{unit} from its best-fit plane")
 
 
-def crease_table(result) -> Table:
+def crease_table(result: Result) -> Table:
     """One row per crease of a pattern (:func:`foldopt.result.crease_rows`): its
     arc-length range, closed or open, mountain or valley, its fold angle (min / mean /
     max, unsigned), its largest torsion and its share of the pattern's total energy.

@@ -290,6 +290,9 @@ class Sheet:
     width_left_prime: Function
     width_right: Function
     width_right_prime: Function
+    #: what is built from this sheet whatever the fold (:func:`foldopt.energy.model_geometry`),
+    #: kept with it and gone with it
+    built: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def closed(self) -> bool:

@@ -17,7 +17,6 @@ and the crease [eq. 20]::
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -139,29 +138,20 @@ class Evaluation:
         return {name: self.rulings.density[self._nodes(k)] for k, name in enumerate(SIDES)}
 
 
-#: How many model geometries (:func:`model_geometry`) a process keeps, the most recent.
-GEOMETRY_CACHE = 32
-_geometries: OrderedDict[tuple, tuple] = OrderedDict()
-
-
 def model_geometry(sheet: Sheet, basis: Basis, nodes: int) -> tuple:
     """What a model of ``sheet`` in ``basis`` on ``nodes`` nodes has whatever the fold and
     the material: ``(discretisation, breakpoints, basis matrices at the nodes, the local
-    inputs' Jacobian blocks at the nodes)``, built once per process for the same sheet
-    object, basis and nodes (a sweep's points share a few sheets,
-    :func:`foldopt.pipeline.build_sheet`; the most recent :data:`GEOMETRY_CACHE` are kept).
+    inputs' Jacobian blocks at the nodes)``, built once for the same sheet object, basis
+    and nodes and kept on the sheet (``Sheet.built``), so that it lives as long as the
+    sheet (a sweep's points share a few sheets, :func:`foldopt.pipeline.build_sheet`).
     All of it is read only."""
-    key = (id(sheet), basis, int(nodes))
-    hit = _geometries.get(key)
-    if hit is not None and hit[0] is sheet:
-        _geometries.move_to_end(key)
-        return hit[1:]
-    disc = Discretisation(sheet, basis, nodes)
-    made = (disc, None if sheet.closed else Breakpoints(disc), basis.matrices(disc.s),
-            basis.local_jacobian_blocks(disc.base.rulings.vander))
-    _geometries[key] = (sheet, *made)  # the sheet held: its id is not reused meanwhile
-    if len(_geometries) > GEOMETRY_CACHE:
-        _geometries.popitem(last=False)
+    key = ("model_geometry", basis, int(nodes))
+    made = sheet.built.get(key)
+    if made is None:
+        disc = Discretisation(sheet, basis, nodes)
+        made = (disc, None if sheet.closed else Breakpoints(disc), basis.matrices(disc.s),
+                basis.local_jacobian_blocks(disc.base.rulings.vander))
+        sheet.built[key] = made  # a race builds it twice, with the same result
     return made
 
 

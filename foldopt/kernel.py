@@ -21,10 +21,11 @@ local inputs. The inner integral over ``v`` is in closed form because
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import logging
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -239,13 +240,21 @@ _numba_installed: bool | None = None
 _expected = 0
 
 
-def expect_evaluations(count: int) -> None:
-    """Say that this process is about to do about ``count`` evaluations (a large sweep's
-    process, :class:`foldopt.sweep.worker.PointTask`): with ``auto``, models made from
-    now on take the compiled kernel once ``count`` and the evaluations done reach
-    :data:`COMPILED_AFTER`, instead of the first few solves waiting for the count."""
+@contextlib.contextmanager
+def expect_evaluations(count: int) -> Iterator[None]:
+    """Within this block, this process is about to do about ``count`` evaluations (a large
+    sweep's point, :class:`foldopt.sweep.worker.PointTask`): with ``auto``, models made in
+    it take the compiled kernel once ``count`` and the evaluations done reach
+    :data:`COMPILED_AFTER`, instead of the first few solves waiting for the count. After
+    the block, the expectation is what it was (a later solve in the same process, a
+    serial sweep's or a test's, is not moved to the compiled kernel by it)."""
     global _expected
+    before = _expected
     _expected = max(_expected, int(count))
+    try:
+        yield
+    finally:
+        _expected = before
 
 
 class KernelChoiceError(ValueError):

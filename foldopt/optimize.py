@@ -310,8 +310,9 @@ def solve(
     if timed_out[0]:
         success = False
         message = (f"time limit reached: stopped after {iteration[0]} iterations and "
-                   f"{time.perf_counter() - t_begin:.0f} s (solver.time_limit = "
-                   f"{time_limit:g} s); the fold written is the last iterate")
+                   f"{time.perf_counter() - t_begin:.0f} s ({time_limit:.4g} s of "
+                   f"solver.time_limit were left when this solve began); the fold written "
+                   f"is the last iterate")
     if converged and not feasible:
         message += f"; but the end point violates the constraints (min upsilon_exit " \
                    f"{final.min_upsilon:.3g} < margin {margin:g})"

@@ -9,6 +9,7 @@ The one place where the spec's objects meet the numerical core::
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
@@ -46,6 +47,7 @@ from foldopt.surface import fold_crease, ruling_vectors
 #: How many sheets :func:`build_sheet` keeps for the specs of later calls, the most recent.
 SHEET_CACHE = 32
 _sheets: OrderedDict[tuple, Sheet] = OrderedDict()
+_sheets_lock = threading.Lock()
 
 
 def build_sheet(spec: Spec) -> Sheet:
@@ -60,14 +62,18 @@ def build_sheet(spec: Spec) -> Sheet:
     """
     c = spec.crease
     key = None if c.curve is not None else (c, spec.sheet)
-    if key is not None and key in _sheets:
-        _sheets.move_to_end(key)
-        return _sheets[key]
+    if key is not None:
+        with _sheets_lock:  # sweep points may run in threads of one process (Dask)
+            sheet = _sheets.get(key)
+            if sheet is not None:
+                _sheets.move_to_end(key)
+                return sheet
     sheet = _new_sheet(spec)
     if key is not None:
-        _sheets[key] = sheet
-        if len(_sheets) > SHEET_CACHE:
-            _sheets.popitem(last=False)
+        with _sheets_lock:
+            _sheets[key] = sheet
+            if len(_sheets) > SHEET_CACHE:
+                _sheets.popitem(last=False)
     return sheet
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import glob
 import math
 import os
+import typing
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -973,7 +974,8 @@ COMPARE = {
 }
 
 
-def save_figure(fig: Figure, target, fmt: str, dpi: int) -> None:
+def save_figure(fig: Figure, target: str | os.PathLike | typing.IO[bytes], fmt: str,
+                dpi: int) -> None:
     """``fig.savefig(target, format=fmt, dpi=dpi)``; a PNG drawn once and stored as RGB.
 
     With a layout engine, ``savefig`` first draws the whole figure without output (where

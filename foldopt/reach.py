@@ -29,6 +29,7 @@ continuously while the band widens.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,9 +83,8 @@ def reach_window(sheet: Sheet, k: int, s: np.ndarray) -> tuple[np.ndarray, np.nd
         if not active.any():
             continue
         bad = bound[active].copy()
-        good = np.full(bad.shape, np.pi / 2)
         step = np.pi / (_SCAN - 1)
-        good = np.where(which == 0, bad + step, bad - step)
+        good = bad + step if which == 0 else bad - step
         si = s[active]
         for _ in range(_BISECTIONS):
             half = 0.5 * (bad + good)
@@ -113,7 +113,7 @@ class ReachConstraint:
     margin: float = REACH_MARGIN
 
     @classmethod
-    def of(cls, target: Sheet, s: np.ndarray, matrices, *,
+    def of(cls, target: Sheet, s: np.ndarray, matrices: Sequence[np.ndarray], *,
            margin: float = REACH_MARGIN) -> ReachConstraint:
         """The constraint at the nodes ``s`` (basis ``matrices`` there) from the target
         sheet."""
@@ -131,7 +131,7 @@ class ReachConstraint:
         return bool(np.any(self.lo > _OPEN) or np.any(self.hi < np.pi - _OPEN))
 
     def beta(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, *,
-             jacobian: bool = False):
+             jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """``beta`` per side at the nodes ``(sides, n)`` and, with ``jacobian``, its
         derivative by ``concatenate([tau, gamma])`` coefficients ``(sides, n, c)``."""
         cf = crease_fields(self.kappa_g, self.kappa_g_prime, list(self.matrices),

@@ -246,12 +246,16 @@ def test_kernel_choice(monkeypatch):
     # or once it says it is about to (a large sweep's process), not before
     monkeypatch.setenv(kernel.KERNEL_VARIABLE, "auto")
     monkeypatch.setattr(kernel, "_expected", 0)
-    kernel.expect_evaluations(COMPILED_AFTER // 2)
-    assert compiled(COMPILED_AFTER // 2 - 1) is None
-    if kernel.importlib.util.find_spec("numba") is not None:
-        assert compiled(COMPILED_AFTER // 2) is not None
-        kernel.expect_evaluations(COMPILED_AFTER)
-        assert compiled(0) is not None
+    with kernel.expect_evaluations(COMPILED_AFTER // 2):
+        assert compiled(COMPILED_AFTER // 2 - 1) is None
+        if kernel.importlib.util.find_spec("numba") is not None:
+            assert compiled(COMPILED_AFTER // 2) is not None
+            with kernel.expect_evaluations(COMPILED_AFTER):
+                assert compiled(0) is not None
+            assert compiled(0) is None  # the inner block's expectation is over
+    # and after the block the process is back to its own count (a later solve in it,
+    # a serial sweep's next point or another test, is not moved by it)
+    assert kernel._expected == 0 and compiled(COMPILED_AFTER // 2) is None
     monkeypatch.setenv(kernel.KERNEL_VARIABLE, "numpy")
     assert compiled(0) is None  # a choice of numpy stands
 
@@ -260,10 +264,19 @@ def test_a_large_sweep_asks_for_the_compiled_kernel_and_a_small_one_does_not(mon
     from foldopt.sweep import worker
 
     asked = []
-    monkeypatch.setattr(kernel, "expect_evaluations", asked.append)
+
+    def solve_point(spec, warm, compact):  # what the solve would see
+        asked.append(kernel._expected)
+        return worker.PointOutcome(None, "", "spec", 0.0)
+
+    monkeypatch.setattr(kernel, "_expected", 0)
+    monkeypatch.setattr(worker, "parse_spec", lambda *a, **k: None)
+    monkeypatch.setattr(worker, "_warm_for", lambda *a: None)
+    monkeypatch.setattr(worker, "solve_point", solve_point)
     for points in (6, 10_000):
         worker.run_task(worker.PointTask(base={}, pairs=(), name="x", points=points))
     assert asked == [6 * worker.EVALUATIONS_PER_POINT, 10_000 * worker.EVALUATIONS_PER_POINT]
+    assert kernel._expected == 0  # not left behind for the process's next work
     assert 6 * worker.EVALUATIONS_PER_POINT < COMPILED_AFTER
     assert 50 * worker.EVALUATIONS_PER_POINT >= COMPILED_AFTER
 

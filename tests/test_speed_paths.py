@@ -392,3 +392,30 @@ def test_equal_specs_share_one_sheet_and_its_geometry():
     assert np.array_equal(x.gradient, y.gradient)
     for name in x.upsilon_jacobian:
         assert np.array_equal(x.upsilon_jacobian[name], y.upsilon_jacobian[name])
+    # the K = 50 model on the shared sheet gives the energy of a K = 50 model built anew
+    fresh50 = EnergyModel(fresh, degree=6, nodes=32, K=50.0, gamma0=np.pi / 2)
+    assert again.evaluate(tau, gamma).total == fresh50.evaluate(tau, gamma).total
+    # the geometry lives on its sheet: a sheet built anew starts with none of it
+    assert sheet.built and not pipeline._new_sheet(b).built
+
+
+@pytest.mark.parametrize("change", [("s: [0, pi/2]", "s: [0, pi/3]"),
+                                    ("kappa_g: 1,", "kappa_g: 1 + 0*s,"),
+                                    ("width: 0.8", "width_left: 0.8, width_right: 0.7")])
+def test_a_spec_with_another_crease_or_sheet_gets_another_sheet(change):
+    """The sheet cache is keyed by everything a sheet depends on: another arc length,
+    another curvature expression or other widths give a sheet of their own, of the
+    right length and widths."""
+    from foldopt import pipeline
+    from foldopt.spec import spec_from_yaml
+
+    text = ("name: q\ncrease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.8}\n"
+            "material: {K: 50, gamma0: pi/2}\nfold: {mode: natural}\n")
+    a = pipeline.build_sheet(spec_from_yaml(text, source="test"))
+    b = pipeline.build_sheet(spec_from_yaml(text.replace(*change), source="test"))
+    assert b is not a
+    fresh = pipeline._new_sheet(spec_from_yaml(text.replace(*change), source="test"))
+    assert b.crease.s1 == fresh.crease.s1
+    s = np.linspace(b.crease.s0, b.crease.s1, 7)
+    for side in ("left", "right"):
+        np.testing.assert_array_equal(b.width(side, s), fresh.width(side, s))

@@ -78,14 +78,14 @@ def run_task(task: PointTask) -> PointOutcome:
     """Solve one :class:`PointTask` (never raises for a point that cannot be solved)."""
     from foldopt.kernel import expect_evaluations
 
-    expect_evaluations(task.points * EVALUATIONS_PER_POINT)
     t0 = time.perf_counter()
     try:
         spec = parse_spec(apply_overrides(task.base, task.pairs), default_name=task.name,
                           base_dir=None if task.base_dir is None else Path(task.base_dir))
     except SpecError as exc:  # a combination of values the plan did not check
         return PointOutcome(None, f"invalid spec: {exc}", "spec", time.perf_counter() - t0)
-    out = solve_point(spec, _warm_for(spec, task.warm, task.skip), compact=task.compact)
+    with expect_evaluations(task.points * EVALUATIONS_PER_POINT):
+        out = solve_point(spec, _warm_for(spec, task.warm, task.skip), compact=task.compact)
     return dataclasses.replace(out, seconds=time.perf_counter() - t0)
 
 
