@@ -517,20 +517,25 @@ def test_ctrl_c_in_any_command_is_one_line_and_exit_130(tmp_path, monkeypatch, g
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_ctrl_c_while_a_figure_is_saved_leaves_none(tmp_path, monkeypatch, good, jobs):
     """Ctrl-C while ``plot`` saves its rulings figure (in one process, or in one of two
-    worker processes): none of the figures is left, nor a temporary."""
-    from matplotlib.figure import Figure
+    worker processes): none of the figures is left, nor a temporary. The interrupt comes
+    from the call that writes the PNG's bytes (``plots.save_figure`` stores them through
+    Pillow), after half a file is written."""
+    from PIL import Image
 
-    real = Figure.savefig
+    real = Image.Image.save
+    hit = []
 
-    def savefig(self, target, *args, **kwargs):
+    def save(self, target, *args, **kwargs):
         if "_rulings" in str(target):
+            hit.append(target)
             with open(target, "wb") as fh:
                 fh.write(b"half a png")
             raise KeyboardInterrupt
         return real(self, target, *args, **kwargs)
 
-    monkeypatch.setattr(Figure, "savefig", savefig)
+    monkeypatch.setattr(Image.Image, "save", save)
     done = cli("plot", good, "--out", tmp_path / "figures", "--jobs", jobs)
+    assert hit or jobs == "2", "the PNG was not written through Image.save"
     assert done.exit_code == 130, done.output
     _one_interrupted_line(done.output)
     assert not list((tmp_path / "figures").iterdir())
