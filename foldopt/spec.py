@@ -1164,11 +1164,13 @@ def parse_spec(mapping: Mapping, *, default_name: str = "foldopt",
             unit[0], sections, crease, sheet, material, fold, values, material_name, grid,
             described)
     creases = _parse_creases(sections["creases"], crease, sheet, material, grid, units_spec)
-    if creases is not None and units_spec is not None:
-        given = tuple(d * units_spec.system.length_scale for d in creases.spacing)
+    if creases is not None and units_spec is not None:  # the spacings as given, and over L
+        given = creases.spacing
         system = dataclasses.replace(units_spec.system,
                                      min_width=min(units_spec.system.min_width, *given))
         units_spec = dataclasses.replace(units_spec, system=system, spacing=given)
+        creases = dataclasses.replace(
+            creases, spacing=tuple(d / units_spec.system.length_scale for d in given))
     return Spec(
         name=spec_name,
         crease=crease,
@@ -1199,8 +1201,8 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
     """The ``creases`` section, or None for one crease (today's single-crease spec).
 
     With ``units`` the spacings are lengths (a number in the spec's unit, or with its
-    own unit), returned over the length scale like every length of the model, and ``K``
-    is the material's for every crease."""
+    own unit), returned in the spec's unit (:func:`parse_spec` divides them by the length
+    scale with the other lengths), and ``K`` is the material's for every crease."""
     if not section:
         return None
     count = section.get("count")
@@ -1227,8 +1229,6 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
                                lambda v, k: _length(v, k, metres))
     if any(not d > 0 for d in spacings):
         raise SpecError("creases.spacing", f"every spacing must be > 0, got {list(spacings)}")
-    if units is not None:
-        spacings = tuple(d / units.system.length_scale for d in spacings)
     for key, width in (("sheet.width_left", sheet.width_left),
                        ("sheet.width_right", sheet.width_right)):
         values = width(grid)
