@@ -18,6 +18,7 @@ from plotly.colors import get_colorscale
 
 from foldopt.conventions import SIDES
 from foldopt.export import ruling_indices
+from foldopt.report.labels import DENSITY, LENGTH, MODEL, PER_LENGTH, PageUnits
 from foldopt.report.scene import COLOR_FIELDS, FlatPiece, RuledSurface, Scene
 from foldopt.result import Configuration, Result
 
@@ -112,8 +113,8 @@ def _color_grid(item: RuledSurface | FlatPiece, field: str) -> np.ndarray:
     return np.asarray(item.values[field])
 
 
-def _hover_text(item: RuledSurface | FlatPiece, field: str) -> str:
-    title = COLOR_FIELDS[field][0]
+def _hover_text(item: RuledSurface | FlatPiece, field: str, units: PageUnits = MODEL) -> str:
+    title = units.color_title(field, COLOR_FIELDS[field][0])
     where = (f"{SIDES[item.side]} side, planar (no ruling reaches it)"
              if isinstance(item, FlatPiece) else f"{item.label} side")
     if field == "side":
@@ -129,7 +130,7 @@ def colored_items(scene: Scene) -> list[RuledSurface | FlatPiece]:
 
 
 def surface_traces(scene: Scene, field: str, *, coloraxis: str = "coloraxis",
-                   name: str = "folded sheet") -> list[go.Surface]:
+                   name: str = "folded sheet", units: PageUnits = MODEL) -> list[go.Surface]:
     """One ``Surface`` per ruled surface and per planar piece, sharing ``coloraxis``."""
     traces = []
     for k, item in enumerate(colored_items(scene)):
@@ -138,7 +139,7 @@ def surface_traces(scene: Scene, field: str, *, coloraxis: str = "coloraxis",
             x=grid[..., 0], y=grid[..., 1], z=grid[..., 2],
             surfacecolor=_color_grid(item, field).astype(np.float32),
             coloraxis=coloraxis, name=name, legendgroup="sheet", showlegend=k == 0,
-            hovertemplate=_hover_text(item, field),
+            hovertemplate=_hover_text(item, field, units),
             lighting=dict(ambient=0.65, diffuse=0.6, specular=0.05, roughness=0.9),
             contours=dict(x=dict(highlight=False), y=dict(highlight=False),
                           z=dict(highlight=False)),
@@ -169,9 +170,11 @@ def baseline_traces(scene: Scene) -> list:
     return traces
 
 
-def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = True) -> list:
+def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = True,
+                   units: PageUnits = MODEL) -> list:
     """The drawn rulings of every family and every crease (hover on the crease links)."""
     traces: list = []
+    s_unit = _space(units.unit(LENGTH))
     for c, crease in enumerate(scene.creases):
         n = len(crease.s)
         index = ruling_indices(n, rulings)
@@ -187,7 +190,7 @@ def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = T
             x=crease.xyz[:, 0], y=crease.xyz[:, 1], z=crease.xyz[:, 2], mode="lines",
             line=dict(color=CREASE_COLOR, width=9), name=crease.label,
             customdata=np.arange(n), meta={"role": "link", "crease": c} if link else None,
-            hovertemplate=f"{crease.label}, s = %{{text}}<extra></extra>",
+            hovertemplate=f"{crease.label}, s = %{{text}}{s_unit}<extra></extra>",
             text=[f"{s:.4g}" for s in crease.s],
         ))
     return traces
@@ -202,7 +205,7 @@ def marker_traces_3d(scene: Scene) -> list[go.Scatter3d]:
     ) for c in range(len(scene.creases))]
 
 
-def coloraxis_layout(field: str, lo: float, hi: float) -> dict:
+def coloraxis_layout(field: str, lo: float, hi: float, units: PageUnits = MODEL) -> dict:
     """The shared colour axis of ``field`` over ``[lo, hi]``: a signed field of one
     sign gets a one-sided scale, one of both signs a diverging scale centred on 0."""
     kind = COLOR_FIELDS[field][1]
@@ -212,7 +215,8 @@ def coloraxis_layout(field: str, lo: float, hi: float) -> dict:
         kind = "signed_negative"
     return dict(
         colorscale=COLOR_SCALES[kind], cmin=lo, cmax=hi, showscale=kind != "side",
-        colorbar=dict(title=dict(text=COLOR_FIELDS[field][0], side="right"), thickness=14,
+        colorbar=dict(title=dict(text=units.color_title(field, COLOR_FIELDS[field][0]),
+                                 side="right"), thickness=14,
                       len=0.75),
     )
 
@@ -256,8 +260,9 @@ def scene_box(points: np.ndarray, floor: float = 0.2) -> tuple[list[list[float]]
     return ranges, half / half.max()
 
 
-def scene_layout(scene: Scene, *also: Scene) -> dict:
+def scene_layout(scene: Scene, *also: Scene, units: PageUnits = MODEL) -> dict:
     """The 3-D scene: true aspect ratio (:func:`scene_box`) and the first view."""
+    unit = units.suffix(LENGTH)
     axis = dict(showbackground=True, backgroundcolor="#f6f7f9", gridcolor="#dde1e6",
                 zerolinecolor="#c4c9d0", showspikes=False)
     points = np.concatenate([s.points_xyz() for s in (scene, *also)])
@@ -266,21 +271,22 @@ def scene_layout(scene: Scene, *also: Scene) -> dict:
     return dict(aspectmode="manual",
                 aspectratio=dict(x=float(aspect[0]), y=float(aspect[1]), z=float(aspect[2])),
                 camera=camera_eye(crease, points, aspect),
-                xaxis=dict(axis, title="x", range=ranges[0]),
-                yaxis=dict(axis, title="y", range=ranges[1]),
-                zaxis=dict(axis, title="z", range=ranges[2]))
+                xaxis=dict(axis, title="x" + unit, range=ranges[0]),
+                yaxis=dict(axis, title="y" + unit, range=ranges[1]),
+                zaxis=dict(axis, title="z" + unit, range=ranges[2]))
 
 
 def folded_figure(scene: Scene, baseline: Scene | None, ranges: dict[str, tuple[float, float]],
-                  *, field: str = "kappa", height: int = 560) -> dict:
+                  *, field: str = "kappa", height: int = 560, units: PageUnits = MODEL) -> dict:
     """The folded sheet coloured by ``field`` (a menu switches among :data:`COLOR_FIELDS`),
-    its rulings and crease, the baseline as a toggleable second surface, the link marker.
+    its rulings and crease, the baseline as a toggleable second surface, the link marker;
+    axes, colour bars and hovers name ``units``.
 
     The menu holds every field's colours for every surface (a figure dict,
     :func:`as_figure`).
     """
-    colored = surface_traces(scene, field)
-    traces = [*colored, *line_traces_3d(scene),
+    colored = surface_traces(scene, field, units=units)
+    traces = [*colored, *line_traces_3d(scene, units=units),
               *(baseline_traces(baseline) if baseline is not None else []),
               *marker_traces_3d(scene)]
     items = colored_items(scene)
@@ -291,14 +297,14 @@ def folded_figure(scene: Scene, baseline: Scene | None, ranges: dict[str, tuple[
         buttons.append(dict(
             label=title, method="update",
             args=[{"surfacecolor": colors,
-                   "hovertemplate": [_hover_text(it, key) for it in items]},
-                  {"coloraxis": coloraxis_layout(key, *ranges[key])}, idx],
+                   "hovertemplate": [_hover_text(it, key, units) for it in items]},
+                  {"coloraxis": coloraxis_layout(key, *ranges[key], units)}, idx],
         ))
     return as_figure(traces, dict(
         height=height, margin=dict(l=0, r=0, t=36, b=0), font=FONT,
         paper_bgcolor="white",
-        scene=scene_layout(scene, *([baseline] if baseline else [])),
-        coloraxis=coloraxis_layout(field, *ranges[field]),
+        scene=scene_layout(scene, *([baseline] if baseline else []), units=units),
+        coloraxis=coloraxis_layout(field, *ranges[field], units),
         legend=dict(orientation="h", x=0.01, y=0.01, xanchor="left", yanchor="bottom",
                     bgcolor="rgba(255,255,255,0.85)", itemclick="toggle"),
         uirevision="keep",
@@ -314,9 +320,11 @@ def folded_figure(scene: Scene, baseline: Scene | None, ranges: dict[str, tuple[
 # ---------------------------------------------------------------------------
 
 
-def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS) -> list:
+def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS,
+                   units: PageUnits = MODEL) -> list:
     """The flat sheet: planar pieces shaded, rulings by side, outline, creases, markers."""
     traces: list = []
+    s_unit = _space(units.unit(LENGTH))
     for k, piece in enumerate(scene.pieces):
         poly = np.concatenate([piece.xy, piece.xy[:1]])
         traces.append(go.Scatter(
@@ -345,7 +353,8 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS) -> list:
             x=crease.xy[:, 0], y=crease.xy[:, 1], mode="lines",
             line=dict(color=CREASE_COLOR, width=3.5), name=crease.label,
             customdata=np.arange(n), meta={"role": "link", "crease": c},
-            text=[f"{s:.4g}" for s in crease.s], hovertemplate="s = %{text}<extra></extra>",
+            text=[f"{s:.4g}" for s in crease.s],
+            hovertemplate=f"s = %{{text}}{s_unit}<extra></extra>",
         ))
     for c in range(len(scene.creases)):
         traces.append(go.Scatter(
@@ -356,12 +365,13 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS) -> list:
     return traces
 
 
-def pattern_figure(scene: Scene, *, height: int = 560) -> dict:
+def pattern_figure(scene: Scene, *, height: int = 560, units: PageUnits = MODEL) -> dict:
     """The flat pattern at true aspect ratio (one unit of x is one unit of y)."""
-    return as_figure(pattern_traces(scene), dict(
+    flat = f"(flat, {units.length})" if units.physical else "(flat)"
+    return as_figure(pattern_traces(scene, units=units), dict(
         height=height, margin=dict(l=50, r=10, t=36, b=40), font=FONT,
-        xaxis=dict(title="x (flat)", zeroline=False, constrain="domain"),
-        yaxis=dict(title="y (flat)", zeroline=False, scaleanchor="x", scaleratio=1,
+        xaxis=dict(title=f"x {flat}", zeroline=False, constrain="domain"),
+        yaxis=dict(title=f"y {flat}", zeroline=False, scaleanchor="x", scaleratio=1,
                    constrain="domain"),
         legend=dict(orientation="h", x=0.0, y=1.0, xanchor="left", yanchor="bottom"),
         hovermode="closest", hoverdistance=12, uirevision="keep",
@@ -385,20 +395,30 @@ def v0_clip(configs: Sequence[Configuration]) -> float:
     return 5.0 * lin
 
 
+def _space(unit: str) -> str:
+    """A unit after a number: ``" mm"``, nothing in model units."""
+    return f" {unit}" if unit else ""
+
+
 def _v0_text(inv_v0: np.ndarray) -> list[str]:
     return ["∞ (cylinder)" if x == 0 else f"{1.0 / x:.4g}" for x in inv_v0]
 
 
-def fields_figure(result: Result, *, crease: int = 0, height: int = 860) -> dict:
+def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
+                  units: PageUnits = MODEL) -> dict:
     """Torsion, fold angle, ruling angles, ``v0`` and ruling energy along the crease,
-    stacked on one ``s`` axis; every point names its ruling (``customdata``)."""
+    stacked on one ``s`` axis; every point names its ruling (``customdata``). The
+    result's arrays are in ``units`` (:func:`foldopt.result.in_physical_units`), which
+    the axes name; the ruling energy is shown in ``units``' density unit."""
     sol, base = result.solution, result.baseline
     f, fb = sol.fields, base.fields
     n = len(f.s)
     idx = np.arange(n)
     clip = v0_clip([sol, base])
-    rows = ["torsion τ", "fold angle γ (rad)", "ruling angle β (rad)",
-            f"v0 (where |v0| ≤ {clip:g})", "ruling energy e_R"]
+    v0_where = (f"{units.length}, where |v0| ≤ {clip:g} {units.length}" if units.physical
+                else f"where |v0| ≤ {clip:g}")
+    rows = ["torsion τ" + units.suffix(PER_LENGTH), "fold angle γ (rad)", "ruling angle β (rad)",
+            f"v0 ({v0_where})", "ruling energy e_R" + units.suffix(DENSITY)]
     traces: list = []
     link = {"role": "link", "crease": crease}
 
@@ -435,7 +455,8 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860) -> dict
         # a gap, not a wall at the clip.
         line(4, np.where(np.abs(v0) <= clip, v0, np.nan), f"{name}", color, group=name,
              legend=False, text=_v0_text(side.inv_v0))
-        line(5, side.ruling_energy, f"{name}", color, group=name, legend=False)
+        line(5, units.shown(DENSITY, side.ruling_energy), f"{name}", color, group=name,
+             legend=False)
     # One x axis, the rows stacked as y axes on it: hovering one row shows every row
     # (``hoversubplots="axis"``) and names one grid point for the link.
     gap, count = 0.03, len(rows)
@@ -447,7 +468,9 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860) -> dict
             domain=[top - size, top], title=dict(text=title, font=dict(size=12)),
             anchor="x", zeroline=False)
     layout.update(
-        xaxis=dict(title="s (arc length along the crease)", anchor="y" + str(count),
+        xaxis=dict(title="s (arc length along the crease" + (f", {units.length})"
+                                                              if units.physical else ")"),
+                   anchor="y" + str(count),
                    hoverformat=".4g",
                    showspikes=True, spikemode="across", spikesnap="data", spikethickness=1,
                    spikecolor="#888", spikedash="solid"),

@@ -10,9 +10,17 @@ import numpy as np
 
 from foldopt.conventions import EXIT_CLASSES, SIDES
 from foldopt.report import figures as fg
+from foldopt.report.labels import DENSITY, ENERGY, LENGTH, MODEL, PER_LENGTH, PageUnits
 from foldopt.report.page import esc, figure_html, relative_link, render
 from foldopt.report.scene import COLOR_FIELDS, Scene, color_range, scene_from_result
-from foldopt.result import Configuration, Result, crease_rows, crease_view, pattern_creases
+from foldopt.result import (
+    Configuration,
+    Result,
+    crease_rows,
+    crease_view,
+    in_physical_units,
+    pattern_creases,
+)
 
 #: Files beside a result that its page links to, when named after it
 #: (``<stem>.<ext>`` or ``<stem>_<figure>.<ext>``, as ``foldopt plot`` names them).
@@ -24,6 +32,10 @@ LINKED_SUFFIXES = (".obj", ".stl", ".ply", ".svg", ".fold", ".png", ".pdf", ".cs
 SURFACE_ROWS, SURFACE_SEGMENTS = 51, 40
 
 
+def _space(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
 def _v0_values(inv_v0: np.ndarray) -> list:
     """``v0 = 1 / inv_v0``, "∞" where the rulings are parallel (``inv_v0 == 0``)."""
     with np.errstate(divide="ignore"):
@@ -31,28 +43,29 @@ def _v0_values(inv_v0: np.ndarray) -> list:
     return ["∞" if x is None else x for x in v0]
 
 
-def _readout(config: Configuration) -> list[dict]:
+def _readout(config: Configuration, units: PageUnits = MODEL) -> list[dict]:
     """The readout of ruling ``i`` of one crease: ``s``, fold angle, torsion, and per
-    side its ruling angle, ``v0``, ruling energy, Upsilon at the exit and exit class."""
+    side its ruling angle, ``v0``, ruling energy, Upsilon at the exit and exit class
+    (labelled with ``units``)."""
     f = config.fields
     readout: list[dict] = [{"group": "", "items": [
-        ("s", fg.compact(f.s)),
+        ("s" + units.suffix(LENGTH), fg.compact(f.s)),
         ("fold angle γ (°)", fg.compact(np.degrees(f.gamma))),
-        ("torsion τ", fg.compact(f.tau)),
+        ("torsion τ" + units.suffix(PER_LENGTH), fg.compact(f.tau)),
     ]}]
     for name in SIDES:
         side = config.side(name)
         readout.append({"group": f"{name}:", "items": [
             ("β (°)", fg.compact(np.degrees(side.beta))),
-            ("v0", _v0_values(side.inv_v0)),
-            ("e_R", fg.compact(side.ruling_energy)),
+            ("v0" + units.suffix(LENGTH), _v0_values(side.inv_v0)),
+            ("e_R" + units.suffix(DENSITY), fg.compact(units.shown(DENSITY, side.ruling_energy))),
             ("Υ at exit", fg.compact(side.upsilon_exit)),
             ("exits through", [EXIT_CLASSES.get(int(e), "?") for e in side.exit_through]),
         ]})
     return readout
 
 
-def link_data(result: Result, scene: Scene) -> dict:
+def link_data(result: Result, scene: Scene, units: PageUnits = MODEL) -> dict:
     """What the page script needs to mark ruling ``i`` of crease ``c``: its segments and
     a readout (one entry per crease of the scene)."""
     links = []
@@ -64,7 +77,7 @@ def link_data(result: Result, scene: Scene) -> dict:
                           "a3": fg.compact(fam.a_xyz), "b3": fg.compact(fam.b_xyz),
                           "a2": fg.compact(fam.a_xy), "b2": fg.compact(fam.b_xy)}
                          for fam in crease.families],
-            "readout": _readout(c.unsigned().solution),
+            "readout": _readout(c.unsigned().solution, units),
         })
     return {"links": links}
 
@@ -73,44 +86,71 @@ def _num(x: float, digits: int = 6) -> str:
     return f"{x:.{digits}g}" if math.isfinite(x) else "—"
 
 
-def header_html(result: Result, source: Path) -> str:
+def _energy_text(joules: float, units: PageUnits, digits: int = 5) -> str:
+    """An energy as a card shows it: ``"0.92934 mJ"`` (a model energy: the number)."""
+    text = _num(float(units.shown(ENERGY, joules)), digits)
+    return f"{text} {units.unit(ENERGY)}" if units.physical else text
+
+
+def _crease_text(result: Result, units: PageUnits) -> str:
+    """The header's line on the crease(s): ``K``, ``gamma0``, the arc length."""
+    if result.creases:
+        cs = result.creases
+        Ks = sorted({c.K for c in cs})
+        g0s = sorted({c.gamma0 for c in cs})
+        return (f"{len(cs)} creases ({' '.join(c.assignment for c in cs)}) · K = "
+                f"{', '.join(f'{k:g}' for k in Ks)} · γ0 = "
+                f"{', '.join(f'{g:.4g}' for g in g0s)} rad")
+    return (f"K = {result.K:g} · γ0 = {result.gamma0:.4g} rad "
+            f"({math.degrees(result.gamma0):.1f}°) · "
+            f"s from {result.s0:.4g} to {result.s1:.4g}{_space(units.unit(LENGTH))}")
+
+
+def _material_text(result: Result, units: PageUnits) -> str | None:
+    """The header's line on the material and the units (None in model units), the
+    numbers ``foldopt info`` prints."""
+    from foldopt.units import format_energy, format_quantity
+
+    system = result.units
+    if not units.physical or system is None:
+        return None
+    name = f"{system.material}: " if system.material else ""
+    return (f"{name}t = {format_quantity(system.thickness, units.length)}, "
+            f"E = {format_quantity(system.youngs_modulus, 'GPa')}, ν = {system.poisson_ratio:g}, "
+            f"k = {system.crease_stiffness:.4g} N·m/m, B = {system.bending_modulus:.4g} N·m · "
+            f"lengths in {units.length} (1 model length = {system.length_scale:.6g} "
+            f"{units.length}) · 1 model energy = B/2 = {format_energy(system.energy_scale)}")
+
+
+def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     opt = result.optimizer
     chip = ('<span class="chip">converged</span>' if opt.success
             else '<span class="chip bad">NOT converged</span>')
     rows = crease_rows(result)
     g_lo, g_hi = min(r["gamma_min"] for r in rows), max(r["gamma_max"] for r in rows)
     cards = [
-        ("total energy", _num(result.energy.total, 5)),
-        ("planar-uniform", _num(result.baseline_energy.total, 5)),
+        ("total energy", _energy_text(result.energy.total, units)),
+        ("planar-uniform", _energy_text(result.baseline_energy.total, units)),
         ("reduction", f"{100 * result.reduction:.2f} %"),
         ("fold angle γ", f"{math.degrees(g_lo):.1f}° … {math.degrees(g_hi):.1f}°"),
         ("smallest Υ at the exits", f"{opt.constraint_margin:.4g}"),
     ]
+    material = _material_text(result, units)
     cards_html = "".join(f'<div class="card"><div class="k">{esc(k)}</div>'
                          f'<div class="v">{esc(v)}</div></div>' for k, v in cards)
-    if result.creases:
-        cs = result.creases
-        Ks = sorted({c.K for c in cs})
-        g0s = sorted({c.gamma0 for c in cs})
-        material = (f"{len(cs)} creases ({' '.join(c.assignment for c in cs)}) · K = "
-                    f"{', '.join(f'{k:g}' for k in Ks)} · γ0 = "
-                    f"{', '.join(f'{g:.4g}' for g in g0s)} rad")
-    else:
-        material = (f"K = {result.K:g} · γ0 = {result.gamma0:.4g} rad "
-                    f"({math.degrees(result.gamma0):.1f}°) · "
-                    f"s from {result.s0:.4g} to {result.s1:.4g}")
+    material_html = f"<br>{esc(material)}" if material is not None else ""
     return (
         f"<h1>{esc(result.name)}</h1>"
-        f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · {esc(material)} · '
-        f"{esc(source.name)}</div>"
+        f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · '
+        f"{esc(_crease_text(result, units))} · {esc(source.name)}{material_html}</div>"
         f'<div class="cards">{cards_html}</div>'
     )
 
 
-def crease_table(result: Result) -> str:
+def crease_table(result: Result, units: PageUnits = MODEL) -> str:
     """The creases of a pattern, one row each (:func:`foldopt.result.crease_rows`)."""
-    head = ("crease", "s", "M/V", "γ min (°)", "γ mean (°)", "γ max (°)", "|τ| max",
-            "energy share")
+    head = ("crease", "s" + units.suffix(LENGTH), "M/V", "γ min (°)", "γ mean (°)",
+            "γ max (°)", "|τ| max" + units.suffix(PER_LENGTH), "energy share")
     body = "".join(
         f'<tr><td class="num">{r["index"]}</td><td>{r["s0"]:.4g} … {r["s1"]:.4g}</td>'
         f'<td>{esc(r["assignment"])}</td>'
@@ -124,14 +164,20 @@ def crease_table(result: Result) -> str:
     return f"<table><tr>{cells}</tr>{body}</table>"
 
 
-def energy_table(result: Result) -> str:
+def energy_table(result: Result, units: PageUnits = MODEL) -> str:
+    """The energies of the fold and of its planar-uniform baseline (in ``units``)."""
     sol, base = result.energy.as_dict(), result.baseline_energy.as_dict()
+
+    def shown(x: float) -> str:
+        return _num(float(units.shown(ENERGY, x)))
+
     rows = "".join(
-        f'<tr><td>{esc(k.replace("_", " "))}</td><td class="num">{_num(sol[k])}</td>'
-        f'<td class="num">{_num(base[k])}</td></tr>'
+        f'<tr><td>{esc(k.replace("_", " "))}</td><td class="num">{shown(sol[k])}</td>'
+        f'<td class="num">{shown(base[k])}</td></tr>'
         for k in ("bending_left", "bending_right", "crease", "total"))
-    return ('<table><tr><th>energy</th><th class="num">solution</th>'
-            f'<th class="num">planar-uniform</th></tr>{rows}</table>'
+    unit = esc(units.suffix(ENERGY))
+    return (f'<table><tr><th>energy</th><th class="num">solution{unit}</th>'
+            f'<th class="num">planar-uniform{unit}</th></tr>{rows}</table>'
             f"<p>Reduction against the planar-uniform fold: <b>{100 * result.reduction:.2f} %</b>"
             " (Badger 2019 eq. 21).</p>")
 
@@ -158,7 +204,7 @@ def versions_table(result: Result) -> str:
     rows = [(k.replace("_version", "").replace("_", " "), result.metadata[k])
             for k in keys if k in result.metadata]
     rows += [(k.replace("_", " "), v) for k, v in sorted(result.metadata.items())
-             if k not in keys]
+             if k not in keys and k != "arrays"]  # "arrays": in_physical_units' mark
     from foldopt import __version__
 
     rows.append(("this page", f"foldopt {__version__}, {plotly_versions()}"))
@@ -193,22 +239,23 @@ def _pattern_hint(result: Result) -> str:
     return "crease (black), rulings of each side"
 
 
-def _creases_html(result: Result) -> str:
-    return f"<h2>Creases</h2>{crease_table(result)}" if result.creases else ""
+def _creases_html(result: Result, units: PageUnits) -> str:
+    return f"<h2>Creases</h2>{crease_table(result, units)}" if result.creases else ""
 
 
-def _along_html(result: Result) -> str:
+def _along_html(result: Result, units: PageUnits) -> str:
     """The fields along each crease, each with the readout of its marked ruling."""
     hint = ("Hover the plots along the crease below (or the crease in either view) to mark "
             "that ruling in magenta in the 3-D view and the pattern.")
     if not result.creases:
-        fields = figure_html(fg.fields_figure(result), "fields")
+        fields = figure_html(fg.fields_figure(result, units=units), "fields")
         return (f'<div class="readout" id="readout-0"><span>{hint}</span></div>'
                 f'<h2>Along the crease</h2><div class="panel">{fields}</div>')
     parts = []
     for c in result.creases:
         view = crease_view(result, c, unsigned=True)  # a valley's fold angle shown > 0
-        fields = figure_html(fg.fields_figure(view, crease=c.index), f"fields-{c.index}")
+        fields = figure_html(fg.fields_figure(view, crease=c.index, units=units),
+                             f"fields-{c.index}")
         parts.append(f"<h2>Along crease {c.index} ({esc(c.assignment)})</h2>"
                      f'<div class="readout" id="readout-{c.index}"><span>{hint}</span></div>'
                      f'<div class="panel">{fields}</div>')
@@ -217,16 +264,23 @@ def _along_html(result: Result) -> str:
 
 def page_for(result: Result, source: Path, out: Path) -> Callable[[str | None], str]:
     """Build the figures of ``result`` (read from ``source``); return the function that
-    renders its page (to be written at ``out``)."""
-    scene = scene_from_result(result, rows=SURFACE_ROWS, segments=SURFACE_SEGMENTS)
+    renders its page (to be written at ``out``).
+
+    A result with units is shown in them: converted here, once
+    (:func:`foldopt.result.in_physical_units`), and every figure and table is told
+    which units it shows (:class:`foldopt.report.labels.PageUnits`)."""
+    result = in_physical_units(result)
+    units = PageUnits.of(result)
+    scene = scene_from_result(result, rows=SURFACE_ROWS, segments=SURFACE_SEGMENTS,
+                              units=units)
     baseline = scene_from_result(result, "baseline", rows=SURFACE_ROWS,
-                                 segments=SURFACE_SEGMENTS)
+                                 segments=SURFACE_SEGMENTS, units=units)
     ranges = {key: color_range(key, [scene]) for key in COLOR_FIELDS}
-    folded = figure_html(fg.folded_figure(scene, baseline, ranges), "folded")
-    pattern = figure_html(fg.pattern_figure(scene), "pattern")
-    data = link_data(result, scene)
-    header = header_html(result, source)
-    along = _along_html(result)
+    folded = figure_html(fg.folded_figure(scene, baseline, ranges, units=units), "folded")
+    pattern = figure_html(fg.pattern_figure(scene, units=units), "pattern")
+    data = link_data(result, scene, units)
+    header = header_html(result, source, units)
+    along = _along_html(result, units)
     body = f"""
 <h2>Folded sheet</h2>
 <div class="row">
@@ -238,7 +292,7 @@ def page_for(result: Result, source: Path, out: Path) -> Callable[[str | None], 
 </div>
 {along}
 <div class="cols">
- <div>{_creases_html(result)}<h2>Energies</h2>{energy_table(result)}
+ <div>{_creases_html(result, units)}<h2>Energies</h2>{energy_table(result, units)}
  <h2>Optimizer</h2>{optimizer_table(result)}
  <h2>Versions</h2>{versions_table(result)}<h2>Files</h2>{files_html(source, out)}</div>
  <div><h2>Spec</h2><pre>{esc(result.spec_yaml)}</pre></div>

@@ -30,6 +30,7 @@ import numpy as np
 
 from foldopt.conventions import SIDES
 from foldopt.export import build_mesh, ruling_indices, sheet_loops
+from foldopt.report.labels import DENSITY, MODEL, PageUnits
 from foldopt.result import Configuration, Result, pattern_creases, strips
 
 #: The colour fields a surface carries: key -> (title, kind). ``kind`` picks the
@@ -119,14 +120,15 @@ class Scene:
 
 
 def surface_values(config: Configuration, side_name: str, index: np.ndarray,
-                   t: np.ndarray) -> dict[str, np.ndarray]:
-    """The colour fields on the grid ``(index, t)``, ``v = t * v_exit`` (see module doc)."""
+                   t: np.ndarray, units: PageUnits = MODEL) -> dict[str, np.ndarray]:
+    """The colour fields on the grid ``(index, t)``, ``v = t * v_exit`` (see module doc);
+    the ruling energy in the unit ``units`` names (the rest is as ``config`` has it)."""
     side = config.side(side_name)
     v = side.v_exit[index][:, None] * t[None, :]
     upsilon = 1.0 - v * side.inv_v0[index][:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = side.kappa_p[index][:, None] / upsilon
-    energy = np.broadcast_to(side.ruling_energy[index][:, None], v.shape)
+    energy = np.broadcast_to(units.shown(DENSITY, side.ruling_energy[index])[:, None], v.shape)
     return {
         "kappa": kappa,
         "ruling_energy": np.array(energy),
@@ -160,7 +162,8 @@ def _flat_pieces(result: Result, which: str) -> list[FlatPiece]:
 
 
 def scene_from_result(result: Result, which: str = "solution", *,
-                      rows: int | None = None, segments: int = SEGMENTS) -> Scene:
+                      rows: int | None = None, segments: int = SEGMENTS,
+                      units: PageUnits = MODEL) -> Scene:
     """The scene of ``result.solution`` (or ``which="baseline"``): one surface per strip
     of the sheet (:func:`foldopt.result.strips`; a single crease: its left and right
     side), one crease per crease of the pattern, each with the ruling families that
@@ -168,6 +171,8 @@ def scene_from_result(result: Result, which: str = "solution", *,
 
     ``rows`` rulings per strip make the surface grid (default: every grid point);
     the creases and their ruling families are always sampled at every grid point.
+    Positions are in ``result``'s units (:func:`foldopt.result.in_physical_units` for
+    real ones); ``units`` picks the unit the ruling energy is shown in.
     """
     cs = pattern_creases(result)
     single = not result.creases
@@ -184,7 +189,7 @@ def scene_from_result(result: Result, which: str = "solution", *,
             label=label, crease=st.crease, side=k, index=index,
             xyz=f.crease_xyz[index][:, None, :] + v * side.ruling_xyz[index][:, None, :],
             xy=f.crease_xy[index][:, None, :] + v * side.ruling_xy[index][:, None, :],
-            values=surface_values(config, st.side, index, t),
+            values=surface_values(config, st.side, index, t, units),
         ))
         families[st.crease].append(RulingFamily(
             label=label, side=k,
