@@ -252,6 +252,30 @@ def test_every_figure_is_valid_plotly(tilted_result, real_small_result):
             go.Figure(fig)
 
 
+def test_layout_titles_are_objects_plotly_js_reads(real_small_result):
+    """A layout reaches plotly.js as written (:func:`figures.as_figure`), and plotly.js 3+
+    ignores a title given as a bare string (plotly.py would have converted it): every
+    title is ``{"text": ...}``."""
+    def titles(node, path=""):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key == "title":
+                    yield path + "." + key, value
+                yield from titles(value, f"{path}.{key}")
+        elif isinstance(node, list):
+            for k, value in enumerate(node):
+                yield from titles(value, f"{path}[{k}]")
+
+    scene = sc.scene_from_result(real_small_result)
+    ranges = {k: sc.color_range(k, [scene]) for k in sc.COLOR_FIELDS}
+    for fig in (fg.folded_figure(scene, None, ranges), fg.pattern_figure(scene),
+                fg.fields_figure(real_small_result)):
+        found = list(titles(fig["layout"]))
+        assert len(found) >= 2
+        for where, title in found:
+            assert isinstance(title, dict) and title.get("text"), where
+
+
 # ---------------------------------------------------------------------------
 # Pages and the command
 # ---------------------------------------------------------------------------

@@ -30,6 +30,9 @@ BASELINE_COLOR = "#8c8c8c"
 #: The linked marker: a colour no colour scale here uses.
 MARKER_COLOR = "#ff00ff"
 FONT = dict(family="system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size=13)
+#: Small tick numbers as powers of ten (``2×10⁻⁴``): plotly's default SI prefixes
+#: (``200µ``) read as units next to a unit such as 1/mm.
+EXPONENTS = "power"
 #: Rulings drawn as lines per family.
 DRAWN_RULINGS = 30
 #: plotly.js looks up a surface's hover values (``%{surfacecolor}``, text, customdata)
@@ -217,7 +220,7 @@ def coloraxis_layout(field: str, lo: float, hi: float, units: PageUnits = MODEL)
         colorscale=COLOR_SCALES[kind], cmin=lo, cmax=hi, showscale=kind != "side",
         colorbar=dict(title=dict(text=units.color_title(field, COLOR_FIELDS[field][0]),
                                  side="right"), thickness=14,
-                      len=0.75),
+                      len=0.75, exponentformat=EXPONENTS),
     )
 
 
@@ -260,6 +263,12 @@ def scene_box(points: np.ndarray, floor: float = 0.2) -> tuple[list[list[float]]
     return ranges, half / half.max()
 
 
+def _ticks(aspect: float) -> int:
+    """At most this many ticks on a 3-D axis drawn ``aspect`` of the box's longest side
+    (plotly.js crowds the labels of a short axis seen at a slant)."""
+    return max(3, round(8 * aspect))
+
+
 def scene_layout(scene: Scene, *also: Scene, units: PageUnits = MODEL) -> dict:
     """The 3-D scene: true aspect ratio (:func:`scene_box`) and the first view."""
     unit = units.suffix(LENGTH)
@@ -271,9 +280,9 @@ def scene_layout(scene: Scene, *also: Scene, units: PageUnits = MODEL) -> dict:
     return dict(aspectmode="manual",
                 aspectratio=dict(x=float(aspect[0]), y=float(aspect[1]), z=float(aspect[2])),
                 camera=camera_eye(crease, points, aspect),
-                xaxis=dict(axis, title="x" + unit, range=ranges[0]),
-                yaxis=dict(axis, title="y" + unit, range=ranges[1]),
-                zaxis=dict(axis, title="z" + unit, range=ranges[2]))
+                **{f"{a}axis": dict(axis, title=dict(text=a + unit), range=ranges[i],
+                                    nticks=_ticks(float(aspect[i])), exponentformat=EXPONENTS)
+                   for i, a in enumerate("xyz")})
 
 
 def folded_figure(scene: Scene, baseline: Scene | None, ranges: dict[str, tuple[float, float]],
@@ -370,8 +379,8 @@ def pattern_figure(scene: Scene, *, height: int = 560, units: PageUnits = MODEL)
     flat = f"(flat, {units.length})" if units.physical else "(flat)"
     return as_figure(pattern_traces(scene, units=units), dict(
         height=height, margin=dict(l=50, r=10, t=36, b=40), font=FONT,
-        xaxis=dict(title=f"x {flat}", zeroline=False, constrain="domain"),
-        yaxis=dict(title=f"y {flat}", zeroline=False, scaleanchor="x", scaleratio=1,
+        xaxis=dict(title=dict(text=f"x {flat}"), zeroline=False, constrain="domain"),
+        yaxis=dict(title=dict(text=f"y {flat}"), zeroline=False, scaleanchor="x", scaleratio=1,
                    constrain="domain"),
         legend=dict(orientation="h", x=0.0, y=1.0, xanchor="left", yanchor="bottom"),
         hovermode="closest", hoverdistance=12, uirevision="keep",
@@ -415,10 +424,11 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
     n = len(f.s)
     idx = np.arange(n)
     clip = v0_clip([sol, base])
-    v0_where = (f"{units.length}, where |v0| ≤ {clip:g} {units.length}" if units.physical
-                else f"where |v0| ≤ {clip:g}")
+    # Titles of one line that fit the height of a row (about 20 characters).
     rows = ["torsion τ" + units.suffix(PER_LENGTH), "fold angle γ (rad)", "ruling angle β (rad)",
-            f"v0 ({v0_where})", "ruling energy e_R" + units.suffix(DENSITY)]
+            f"v0 ({units.length}), |v0| ≤ {clip:g}" if units.physical
+            else f"v0 (where |v0| ≤ {clip:g})",
+            f"energy e_R{units.suffix(DENSITY)}" if units.physical else "ruling energy e_R"]
     traces: list = []
     link = {"role": "link", "crease": crease}
 
@@ -466,10 +476,10 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
         top = 1.0 - (r - 1) * (size + gap)
         layout["yaxis" if r == 1 else f"yaxis{r}"] = dict(
             domain=[top - size, top], title=dict(text=title, font=dict(size=12)),
-            anchor="x", zeroline=False)
+            anchor="x", zeroline=False, exponentformat=EXPONENTS, automargin=True)
     layout.update(
-        xaxis=dict(title="s (arc length along the crease" + (f", {units.length})"
-                                                              if units.physical else ")"),
+        xaxis=dict(title=dict(text="s (arc length along the crease"
+                              + (f", {units.length})" if units.physical else ")")),
                    anchor="y" + str(count),
                    hoverformat=".4g",
                    showspikes=True, spikemode="across", spikesnap="data", spikethickness=1,

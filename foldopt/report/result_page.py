@@ -106,8 +106,8 @@ def _crease_text(result: Result, units: PageUnits) -> str:
             f"s from {result.s0:.4g} to {result.s1:.4g}{_space(units.unit(LENGTH))}")
 
 
-def _material_text(result: Result, units: PageUnits) -> str | None:
-    """The header's line on the material and the units (None in model units), the
+def _material_text(result: Result, units: PageUnits) -> tuple[str, str] | None:
+    """The header's lines on the material and on the units (None in model units), the
     numbers ``foldopt info`` prints."""
     from foldopt.units import format_energy, format_quantity
 
@@ -115,11 +115,12 @@ def _material_text(result: Result, units: PageUnits) -> str | None:
     if not units.physical or system is None:
         return None
     name = f"{system.material}: " if system.material else ""
-    return (f"{name}t = {format_quantity(system.thickness, units.length)}, "
+    return (f"material {name}t = {format_quantity(system.thickness, units.length)}, "
             f"E = {format_quantity(system.youngs_modulus, 'GPa')}, ν = {system.poisson_ratio:g}, "
-            f"k = {system.crease_stiffness:.4g} N·m/m, B = {system.bending_modulus:.4g} N·m · "
+            f"k = {system.crease_stiffness:.4g} N·m/m, B = {system.bending_modulus:.4g} N·m",
             f"lengths in {units.length} (1 model length = {system.length_scale:.6g} "
-            f"{units.length}) · 1 model energy = B/2 = {format_energy(system.energy_scale)}")
+            f"{units.length}), energies in joules (1 model energy = B/2 = "
+            f"{format_energy(system.energy_scale)})")
 
 
 def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
@@ -138,7 +139,7 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     material = _material_text(result, units)
     cards_html = "".join(f'<div class="card"><div class="k">{esc(k)}</div>'
                          f'<div class="v">{esc(v)}</div></div>' for k, v in cards)
-    material_html = f"<br>{esc(material)}" if material is not None else ""
+    material_html = "".join(f"<br>{esc(line)}" for line in material or ())
     return (
         f"<h1>{esc(result.name)}</h1>"
         f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · '
@@ -152,7 +153,7 @@ def crease_table(result: Result, units: PageUnits = MODEL) -> str:
     head = ("crease", "s" + units.suffix(LENGTH), "M/V", "γ min (°)", "γ mean (°)",
             "γ max (°)", "|τ| max" + units.suffix(PER_LENGTH), "energy share")
     body = "".join(
-        f'<tr><td class="num">{r["index"]}</td><td>{r["s0"]:.4g} … {r["s1"]:.4g}</td>'
+        f'<tr><td class="num">{r["index"]}</td><td>{r["s0"]:.4g}\u00a0…\u00a0{r["s1"]:.4g}</td>'
         f'<td>{esc(r["assignment"])}</td>'
         + "".join(f'<td class="num">{math.degrees(r[k]):.2f}</td>'
                   for k in ("gamma_min", "gamma_mean", "gamma_max"))
