@@ -143,7 +143,7 @@ def _physical_lines(result, system) -> list[str]:
     from foldopt.units import MODEL_LIMIT, format_quantity
 
     unit = system.length_unit
-    gamma = result.solution.fields.gamma
+    shape = result.shape()  # every crease of a pattern, unsigned
     name = f"{system.material}: " if system.material else ""
     return [
         f"lengths in {unit}: crease s in [{system.length(result.s0):.6g}, "
@@ -154,8 +154,10 @@ def _physical_lines(result, system) -> list[str]:
         f"crease k = {system.crease_stiffness:.4g} N*m/m; B = E t^3/(12(1-nu^2)) = "
         f"{system.bending_modulus:.4g} N*m; K = {system.K:.6g}; 1 energy unit = B/2 = "
         f"{system.energy_scale:.4g} J",
-        f"fold angle gamma: {math.degrees(gamma.min()):.4g} to {math.degrees(gamma.max()):.4g} "
-        f"deg along the crease (gamma0 = {math.degrees(system.gamma0):.4g} deg)",
+        f"fold angle gamma: {math.degrees(shape['gamma_min']):.4g} to "
+        f"{math.degrees(shape['gamma_max']):.4g} deg along the "
+        f"{'creases' if result.creases else 'crease'} "
+        f"(gamma0 = {math.degrees(system.gamma0):.4g} deg)",
         f"{MODEL_LIMIT}; thickness / narrowest width = {system.thickness_ratio:.3g}",
     ]
 

@@ -614,5 +614,5 @@ def _units_summary(result: Result) -> dict:
     if system is None:
         return {}
     joules = {k: system.energy(v) for k, v in result.energy.as_dict().items()}
-    base = {k: system.energy(v) for k, v in result.baseline.energy.as_dict().items()}
+    base = {k: system.energy(v) for k, v in result.baseline_energy.as_dict().items()}
     return {"units": system.summary(), "energy_J": joules, "baseline_energy_J": base}

@@ -168,8 +168,42 @@ def test_one_crease_page_names_the_unit_on_every_axis(pp_page):
     np.testing.assert_allclose(typed(e_r[0]["x"]), model.solution.fields.s, rtol=1e-12)
 
 
-def test_pattern_page_is_in_the_units(tmp_path):
-    h5 = _solve(PLEAT_MM, tmp_path / "pleat.h5")
+@pytest.fixture(scope="module")
+def pleat_h5(tmp_path_factory) -> Path:
+    return _solve(PLEAT_MM, tmp_path_factory.mktemp("pleat") / "pleat.h5")
+
+
+def test_scene_in_units_is_the_model_scene_times_L(pp_page, pleat_h5):
+    """Everything a page draws (surfaces, planar pieces, outlines, creases and their
+    rulings) of a result with units is the model's scene times the model length."""
+    from foldopt.report.labels import PageUnits
+    from foldopt.report.scene import scene_from_result
+
+    for h5 in (pp_page[0], pleat_h5):
+        model = read_result(h5)
+        shown = in_physical_units(model)
+        L = physical_units(model).length_scale
+        a = scene_from_result(model)
+        b = scene_from_result(shown, units=PageUnits.of(shown))
+        assert len(a.surfaces) == len(b.surfaces) and len(a.pieces) == len(b.pieces)
+        assert len(b.pieces) == (6 if model.creases else 0)  # a pleat's ends are planar
+        for x, y in zip(a.surfaces, b.surfaces, strict=True):
+            np.testing.assert_allclose(y.xyz, L * x.xyz, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(y.xy, L * x.xy, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(y.values["kappa"], x.values["kappa"] / L, rtol=1e-9)
+            np.testing.assert_allclose(y.values["upsilon"], x.values["upsilon"], rtol=1e-12)
+        for x, y in zip(a.pieces, b.pieces, strict=True):
+            np.testing.assert_allclose(y.xyz, L * x.xyz, rtol=1e-12, atol=1e-9)
+        for x, y in zip(a.outlines_xy, b.outlines_xy, strict=True):
+            np.testing.assert_allclose(y, L * x, rtol=1e-12, atol=1e-9)
+        for x, y in zip(a.creases, b.creases, strict=True):
+            np.testing.assert_allclose(y.s, L * x.s, rtol=1e-12)
+            for fx, fy in zip(x.families, y.families, strict=True):
+                np.testing.assert_allclose(fy.b_xyz, L * fx.b_xyz, rtol=1e-12, atol=1e-9)
+
+
+def test_pattern_page_is_in_the_units(pleat_h5):
+    h5 = pleat_h5
     html = _page(h5)
     model = read_result(h5)
     shown = in_physical_units(model)
@@ -191,6 +225,16 @@ def test_pattern_page_is_in_the_units(tmp_path):
     assert total == pytest.approx(B_PP / 2 * sum(c.solution.energy.total
                                                  for c in model.creases) * 1e6, rel=1e-5)
     assert float(table[4][2]) == pytest.approx(shown.baseline_energy.total * 1e6, rel=1e-5)
+    # info's JSON and its fold-angle line: the pattern's, as the page's
+    summary = json.loads(runner.invoke(app, ["info", str(h5), "--json"]).output)
+    assert summary["baseline_energy_J"]["total"] * 1e6 == pytest.approx(float(table[4][2]),
+                                                                         rel=1e-5)
+    assert summary["energy_J"]["total"] * 1e6 == pytest.approx(total, rel=1e-5)
+    text = runner.invoke(app, ["info", str(h5)], env={"COLUMNS": "200"}).output
+    lo, hi = (float(x) for x in re.search(r"fold angle gamma: (\S+) to (\S+) deg", text).groups())
+    cards = dict(re.findall(r'<div class="k">(.*?)</div><div class="v">(.*?)</div>', html))
+    assert cards["fold angle γ"] == f"{lo:.1f}° … {hi:.1f}°"
+    assert hi == pytest.approx(math.degrees(max(r["gamma_max"] for r in rows)), abs=0.01)
     # every crease's link and fields in mm, its own figure labelled
     data = _data(html)
     assert [link["s"][-1] for link in data["links"]] == pytest.approx([100, 115, 130], rel=1e-4)
