@@ -177,7 +177,7 @@ def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = T
                    units: PageUnits = MODEL) -> list:
     """The drawn rulings of every family and every crease (hover on the crease links)."""
     traces: list = []
-    s_unit = _space(units.unit(LENGTH))
+    s_unit = units.after(LENGTH)
     for c, crease in enumerate(scene.creases):
         n = len(crease.s)
         index = ruling_indices(n, rulings)
@@ -333,7 +333,7 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS,
                    units: PageUnits = MODEL) -> list:
     """The flat sheet: planar pieces shaded, rulings by side, outline, creases, markers."""
     traces: list = []
-    s_unit = _space(units.unit(LENGTH))
+    s_unit = units.after(LENGTH)
     for k, piece in enumerate(scene.pieces):
         poly = np.concatenate([piece.xy, piece.xy[:1]])
         traces.append(go.Scatter(
@@ -402,11 +402,6 @@ def v0_clip(configs: Sequence[Configuration]) -> float:
     base = 10.0 ** math.floor(math.log10(width))
     lin = next(m * base for m in (1, 2, 5, 10) if m * base >= width * (1 - 1e-12))
     return 5.0 * lin
-
-
-def _space(unit: str) -> str:
-    """A unit after a number: ``" mm"``, nothing in model units."""
-    return f" {unit}" if unit else ""
 
 
 def _v0_text(inv_v0: np.ndarray) -> list[str]:

@@ -73,6 +73,11 @@ class PageUnits:
         unit = self.unit(dimension)
         return f" ({unit})" if unit else ""
 
+    def after(self, dimension: str) -> str:
+        """A unit after a number: ``" mm"``, nothing in model units."""
+        unit = self.unit(dimension)
+        return f" {unit}" if unit else ""
+
     def shown(self, dimension: str, values):
         """Values of ``dimension`` in the unit :meth:`unit` names: energies and densities
         divided by their prefix, lengths as they are (already in the unit)."""

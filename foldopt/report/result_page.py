@@ -32,10 +32,6 @@ LINKED_SUFFIXES = (".obj", ".stl", ".ply", ".svg", ".fold", ".png", ".pdf", ".cs
 SURFACE_ROWS, SURFACE_SEGMENTS = 51, 40
 
 
-def _space(unit: str) -> str:
-    return f" {unit}" if unit else ""
-
-
 def _v0_values(inv_v0: np.ndarray) -> list:
     """``v0 = 1 / inv_v0``, "∞" where the rulings are parallel (``inv_v0 == 0``)."""
     with np.errstate(divide="ignore"):
@@ -88,8 +84,7 @@ def _num(x: float, digits: int = 6) -> str:
 
 def _energy_text(joules: float, units: PageUnits, digits: int = 5) -> str:
     """An energy as a card shows it: ``"0.92934 mJ"`` (a model energy: the number)."""
-    text = _num(float(units.shown(ENERGY, joules)), digits)
-    return f"{text} {units.unit(ENERGY)}" if units.physical else text
+    return _num(float(units.shown(ENERGY, joules)), digits) + units.after(ENERGY)
 
 
 def _crease_text(result: Result, units: PageUnits) -> str:
@@ -103,7 +98,7 @@ def _crease_text(result: Result, units: PageUnits) -> str:
                 f"{', '.join(f'{g:.4g}' for g in g0s)} rad")
     return (f"K = {result.K:g} · γ0 = {result.gamma0:.4g} rad "
             f"({math.degrees(result.gamma0):.1f}°) · "
-            f"s from {result.s0:.4g} to {result.s1:.4g}{_space(units.unit(LENGTH))}")
+            f"s from {result.s0:.4g} to {result.s1:.4g}{units.after(LENGTH)}")
 
 
 def _material_text(result: Result, units: PageUnits) -> tuple[str, str] | None:
