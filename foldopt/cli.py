@@ -177,7 +177,7 @@ def _curve_line(curve) -> str:
 
 def print_summary(result, output: str, console: Console = out) -> None:
     """The rich summary of a result (``solve`` and ``info`` print the same)."""
-    from foldopt.result import physical_units
+    from foldopt.result import crossed_rulings, physical_units
 
     opt = result.optimizer
     system = physical_units(result)
@@ -211,6 +211,8 @@ def print_summary(result, output: str, console: Console = out) -> None:
                   f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "
                   f"(required >= {opt.margin_required:g})")
+    for crossing in crossed_rulings(result):
+        err.print(f"[yellow]warning:[/] {escape(crossing.describe())}", soft_wrap=True)
     console.print(f"output: {escape(output)}", soft_wrap=True)
 
 

@@ -9,6 +9,15 @@ feasible (``v_exit`` shrinks with the width, ``v0`` does not), and the
 solution there is a start for a wider sheet. :func:`solve_by_widening`
 halves the width until the start is feasible, solves, and widens again in
 steps (halved where a step's start is infeasible) up to the full sheet.
+
+A pattern of several creases (:mod:`foldopt.pattern_energy`) can be infeasible at
+every width of the whole pattern: its outermost creases' fields follow from every
+strip before them, and their rulings reach an edge of regression first (the
+Bauhaus hat of 5 circles, ``docs/multi-crease.md``). :func:`solve_by_growing`
+adds the creases one at a time instead: the first two by widening, then each
+next crease from the fold of the ones before it (only crease 0's fields are
+unknowns, so that fold is a start of the larger pattern), the new crease moved
+out from the edge of the sheet that fold was solved on to its place.
 """
 
 from __future__ import annotations
@@ -49,8 +58,22 @@ class Widening:
     #: the time limit ended the widening short of the full sheet: ``model`` is the
     #: narrower sheet the solution is a fold of
     stopped: bool = False
+    #: a pattern grown one crease at a time (:func:`solve_by_growing`): the number of
+    #: creases solved first, and the places (``last`` of :func:`solve_by_growing`) solved
+    #: on the way at every next crease (``scales`` are those of the first creases' widening)
+    first: int = 0
+    grown: tuple[tuple[float, ...], ...] = ()
 
     def describe(self) -> str:
+        if self.first and not self.flat and not self.stopped:
+            start = (f"the first {self.first} on a sheet widened from {self.scales[0]:.3g} of "
+                     f"its width in {len(self.scales) - 1} steps" if len(self.scales) > 1
+                     else f"the first {self.first} directly")
+            last = self.first + len(self.grown) - 1
+            steps = ", ".join(str(len(g) - 1) for g in self.grown)
+            return (f"reached by adding the creases one at a time: {start}, then creases "
+                    f"{self.first} to {last} each from the fold before it, moved out to "
+                    f"its place in {steps} steps")
         if self.flat:
             return (f"the sheet relaxes flat (at {self.scales[-1]:.3g} of its width the fold "
                     f"angle reached its lower bound everywhere): the result is the flat "
@@ -163,7 +186,7 @@ def solve_by_widening(
     solve_on: Callable[..., Solution],
     tau: np.ndarray, gamma: np.ndarray, *, step_margin: float = STEP_MARGIN,
     deadline: float | None = None, clock: Callable[[], float] | None = None,
-    reach: bool = False,
+    reach: bool = False, start_margin: float | None = None,
 ) -> Widening:
     """Solve on the full sheet (``model_at(1.0)``), or, where that start is infeasible,
     on a narrower one first and widen (see the module docstring).
@@ -187,6 +210,10 @@ def solve_by_widening(
     would keep a fold from relaxing flat (as ``gamma -> 0`` the rulings turn into the
     crease, ``cot beta = tau_side / kappa_n``) and slows the circles' widening.
 
+    ``start_margin``: what the first solve's start needs (``None``: that solve's
+    margin); a start that is a fold of another sheet (:func:`solve_by_growing`) may be
+    below the margin a narrower sheet's solves keep.
+
     ``deadline`` (on ``clock``, default ``time.perf_counter``): the time limit of the
     whole solve, building the widths' models included (``solve_on`` keeps it inside a
     solve). No model is built that could not be ready before it (:class:`_Builds`); when
@@ -205,7 +232,8 @@ def solve_by_widening(
     while True:
         model = model_at(scale)
         try:
-            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin)
+            solution = solve_on(model, tau, gamma, margin=None if scale == 1.0 else step_margin,
+                                start_margin=start_margin)
             break
         except InfeasibleStartError as exc:
             if scale / 2 < SMALLEST_SCALE:
@@ -277,3 +305,79 @@ def solve_by_widening(
             return Widening(_flat(model_at(1.0), solution), model_at(1.0), tuple(scales), True)
         growth = min(1.0, 2.0 * growth)
     return Widening(solution, model, tuple(scales))
+
+
+def solve_by_growing(
+    model_at: Callable[[int, float, float], EnergyModel], count: int,
+    solve_on: Callable[..., Solution], tau: np.ndarray, gamma: np.ndarray, *,
+    first: int = 2, deadline: float | None = None, clock: Callable[[], float] | None = None,
+) -> Widening:
+    """Solve a pattern of ``count`` creases from ``(tau, gamma)`` (crease 0's fields), one
+    crease at a time where its start is infeasible (see the module docstring).
+
+    ``model_at(m, scale, last)``: the energy of the pattern's first ``m`` creases, every
+    width times ``scale``, its last crease placed at ``last``
+    (:func:`foldopt.pipeline.build_pattern`: 1 its own place; toward 0 it moves to the
+    outer edge of the creases before it, its outer band narrowing to nothing);
+    ``solve_on`` as for :func:`solve_by_widening`.
+
+    The whole pattern is solved at once where the start is feasible on it. Else its
+    first ``first`` creases are solved by widening (:func:`solve_by_widening`), and then
+    each next crease's pattern from the fold before it, moving the new crease out from
+    the edge of the sheet that fold was solved on (``last`` widened from small, as
+    :func:`solve_by_widening` widens a sheet): the strip before the new crease grows
+    from the old outer band to its spacing, and the new band beyond it from nothing.
+
+    Where a step is stopped by the time limit, or ends not converged, short of the whole
+    pattern, the result is the fold of the creases solved so far (``Widening.stopped``;
+    its model is that smaller pattern, its message says so).
+
+    Raises
+    ------
+    InfeasibleStartError
+        As :func:`solve_by_widening`, for the first creases or for adding one (the
+        message says which).
+    """
+    clock = time.perf_counter if clock is None else clock
+    builds = _Builds(lambda _: model_at(count, 1.0, 1.0), deadline, clock)
+    try:
+        whole = builds(1.0)
+        return Widening(solve_on(whole, tau, gamma), whole, (1.0,))
+    except InfeasibleStartError:
+        pass
+    widening = solve_by_widening(lambda f: model_at(first, f, 1.0), solve_on, tau, gamma,
+                                 deadline=deadline, clock=clock)
+    base, grown = widening, []
+    for m in range(first + 1, count + 1):
+        sol = widening.solution
+        if widening.flat:  # nothing folds: neither does a crease beyond
+            flat = model_at(count, 1.0, 1.0)
+            return Widening(_flat(flat, sol), flat, widening.scales, True)
+        if widening.stopped or _timed_out(sol):  # an iteration limit is still a fold
+            return _partial(widening, m - 1, count, base, grown, first)
+        try:
+            widening = solve_by_widening(lambda f, m=m: model_at(m, 1.0, f), solve_on,
+                                         sol.tau_coeffs, sol.gamma_coeffs, deadline=deadline,
+                                         clock=clock, start_margin=START_MARGIN)
+        except InfeasibleStartError as exc:
+            raise InfeasibleStartError(
+                f"adding crease {m - 1} of {count} to the fold of the ones before it: "
+                f"{exc}") from None
+        grown.append(widening.scales)
+    if widening.stopped or widening.flat:
+        return widening if widening.flat else _partial(widening, count, count, base, grown,
+                                                       first)
+    return Widening(widening.solution, widening.model, base.scales, first=first,
+                    grown=tuple(grown))
+
+
+def _partial(widening: Widening, m: int, count: int, base: Widening,
+             grown: list[tuple[float, ...]], first: int) -> Widening:
+    """The fold of a pattern's first ``m`` creases (of ``count``), where growing it stopped."""
+    sol = widening.solution
+    if m < count:
+        message = (f"{sol.message}; the pattern was grown one crease at a time and stopped "
+                   f"with its first {m} of {count} creases: the fold written is of those")
+        sol = dataclasses.replace(sol, success=False, message=message)
+    return Widening(sol, widening.model, base.scales, stopped=True, first=first,
+                    grown=tuple(grown))

@@ -21,7 +21,7 @@ import scipy
 from foldopt import __version__
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
 from foldopt.closure import Closure, NoClosedFoldError, closed_start
-from foldopt.continuation import solve_by_widening
+from foldopt.continuation import solve_by_growing, solve_by_widening
 from foldopt.conventions import SIDES, SIGMAS
 from foldopt.convergence import Comparable, DegreeStudy, agree, degree_sequence
 from foldopt.crease import FlatCrease, Sheet
@@ -46,6 +46,11 @@ from foldopt.surface import fold_crease, ruling_vectors
 
 #: How many sheets :func:`build_sheet` keeps for the specs of later calls, the most recent.
 SHEET_CACHE = 32
+
+#: A pattern of more creases than this whose start is infeasible is solved one crease
+#: at a time from its first ones (:func:`foldopt.continuation.solve_by_growing`).
+GROWN_FROM = 2
+
 _sheets: OrderedDict[tuple, Sheet] = OrderedDict()
 _sheets_lock = threading.Lock()
 
@@ -91,14 +96,28 @@ def _new_sheet(spec: Spec) -> Sheet:
     return sheet
 
 
-def build_pattern(spec: Spec, sheet: Sheet, scale: float = 1.0) -> Pattern:
+def build_pattern(spec: Spec, sheet: Sheet, scale: float = 1.0, *, count: int | None = None,
+                  last: float = 1.0) -> Pattern:
     """The crease pattern of a spec with ``creases`` (its ``crease`` is the first), every
-    width times ``scale``; raises ``SheetError`` for creases that touch."""
+    width times ``scale``; raises ``SheetError`` for creases that touch.
+
+    ``count`` (default: all) keeps the first creases only, with the spec's outer band
+    beyond the last one. ``last`` < 1 moves the last crease toward the outer edge of
+    the creases before it (their outer band ``b``; the spacing ``D``):
+    ``b + last (D - b)`` beyond the crease before it, with a band ``last b`` beyond it.
+    As ``last -> 0`` the sheet is that of the creases before it with one more crease
+    along its edge (the pattern grown one crease at a time,
+    :func:`foldopt.continuation.solve_by_growing`)."""
     cs = spec.creases
+    m = cs.count if count is None else count
     inner = float(np.ravel(sheet.width("left", np.array([sheet.crease.s0])))[0])
     outer = float(np.ravel(sheet.width("right", np.array([sheet.crease.s0])))[0])
-    return offset_pattern(sheet.crease, [d * scale for d in cs.spacing], inner=inner * scale,
-                          outer=outer * scale, signs=cs.signs, K=cs.K, gamma0=cs.gamma0)
+    spacings = list(cs.spacing[:m - 1])
+    if last != 1.0 and spacings:
+        spacings[-1] = outer + last * (spacings[-1] - outer)
+    return offset_pattern(sheet.crease, [d * scale for d in spacings],
+                          inner=inner * scale, outer=outer * scale * (last if spacings else 1.0),
+                          signs=cs.signs[:m], K=cs.K[:m], gamma0=cs.gamma0[:m])
 
 
 def scaled_sheet(sheet: Sheet, scale: float) -> Sheet:
@@ -362,13 +381,18 @@ class _Solver:
     def __init__(self, spec: Spec, sheet: Sheet, callback) -> None:
         self.spec, self.sheet, self.callback = spec, sheet, callback
         self.deadline = time.perf_counter() + spec.solver.time_limit  # for all the solves
-        self._patterns: dict[float, Pattern] = {}
+        self._patterns: dict[tuple[float, int | None, float], Pattern] = {}
 
-    def pattern(self, scale: float = 1.0) -> Pattern:
-        """The spec's crease pattern with every width times ``scale`` (cached)."""
-        if scale not in self._patterns:
-            self._patterns[scale] = build_pattern(self.spec, self.sheet, scale)
-        return self._patterns[scale]
+    def pattern(self, scale: float = 1.0, count: int | None = None,
+                last: float = 1.0) -> Pattern:
+        """The spec's crease pattern with every width times ``scale``, or its first
+        ``count`` creases with the last one placed at ``last`` (:func:`build_pattern`;
+        cached)."""
+        key = (scale, count, last)
+        if key not in self._patterns:
+            self._patterns[key] = build_pattern(self.spec, self.sheet, scale, count=count,
+                                                last=last)
+        return self._patterns[key]
 
     def _models(self, degree: int):
         """The basis, ``model_at(scale)`` and the crease and sheet that closure and the
@@ -393,9 +417,12 @@ class _Solver:
         first = self.pattern(1.0)
         basis = pattern_basis(first, 0, degree)
 
-        def pattern_at(scale: float) -> PatternModel:
-            return PatternModel(self.pattern(scale), degree=degree, nodes=spec.basis.nodes,
-                                crease_energy=not uniform)
+        def pattern_at(scale: float, count: int | None = None,
+                       last: float = 1.0) -> PatternModel:
+            if count == spec.creases.count:
+                count = None
+            return PatternModel(self.pattern(scale, count, last), degree=degree,
+                                nodes=spec.basis.nodes, crease_energy=not uniform)
 
         return basis, pattern_at, first.sheets[0]
 
@@ -444,8 +471,14 @@ class _Solver:
                          time_limit=max(0.0, self.deadline - time.perf_counter()))
 
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
-            widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
-                                         deadline=self.deadline, reach=spec.creases is None)
+            if spec.creases is not None and spec.creases.count > GROWN_FROM:
+                widening = solve_by_growing(lambda m, f, last: model_at(f, m, last),
+                                            spec.creases.count, solve_on, tau_start,
+                                            gamma_start, first=GROWN_FROM,
+                                            deadline=self.deadline)
+            else:
+                widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
+                                             deadline=self.deadline, reach=spec.creases is None)
             sol, model = widening.solution, widening.model
             if widening.describe():
                 sol = dataclasses.replace(sol, message=f"{sol.message}; {widening.describe()}")

@@ -316,6 +316,64 @@ def strips(result: Result, configuration: str = "solution") -> tuple[Strip, ...]
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class Crossing:
+    """Where the rulings of a strip cross inside the flat sheet: an edge of regression
+    the optimizer's constraint (``upsilon_exit >= margin`` at the quadrature nodes) did
+    not see between its nodes. ``s`` is on crease ``crease``; ``upsilon`` the smallest
+    ``upsilon_exit`` of the strip on the output grid (negative: a ruling past its edge
+    of regression)."""
+
+    strip: int
+    crease: int
+    side: str
+    s: float
+    upsilon: float
+
+    def describe(self) -> str:
+        return (f"crease {self.crease}'s {self.side} side: its rulings cross inside the sheet "
+                f"near s = {self.s:.4g} (smallest upsilon on the output grid "
+                f"{self.upsilon:.3g}): an edge of regression between the quadrature nodes, "
+                f"where the fold is not a fold of the sheet; raise basis.nodes (and "
+                f"solver.grid_points to see it)")
+
+
+def _segments_cross(p0: np.ndarray, d0: np.ndarray, p1: np.ndarray, d1: np.ndarray,
+                    tol: float = 1e-9) -> np.ndarray:
+    """Whether segments ``p0 + a d0`` and ``p1 + b d1`` (rows) cross at ``0 < a, b < 1``."""
+    det = d0[:, 0] * (-d1[:, 1]) - d0[:, 1] * (-d1[:, 0])
+    r = p1 - p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (r[:, 0] * (-d1[:, 1]) - r[:, 1] * (-d1[:, 0])) / det
+        b = (d0[:, 0] * r[:, 1] - d0[:, 1] * r[:, 0]) / det
+    return (np.abs(det) > 0) & (a > tol) & (a < 1 - tol) & (b > tol) & (b < 1 - tol)
+
+
+def crossed_rulings(result: Result) -> list[Crossing]:
+    """The strips of ``result``'s solution whose rulings cross inside the flat sheet, on
+    its output grid: a ruling past its edge of regression (``upsilon_exit < 0``) or two
+    neighbouring rulings that meet before their exits (the edge of regression crossed
+    between two grid points). Empty for a valid fold. Independent of the optimizer:
+    from the flat rulings alone (their feet on the crease and their exits)."""
+    cs = pattern_creases(result)
+    out = []
+    for st in strips(result):
+        r = st.rulings
+        foot = cs[st.crease].solution.fields.crease_xy
+        s = cs[st.crease].solution.fields.s
+        d = r.exit_xy - foot
+        long = np.linalg.norm(d, axis=1) > 1e-12
+        cross = np.zeros(s.size, dtype=bool)
+        both = long[:-1] & long[1:]
+        cross[:-1] = both & _segments_cross(foot[:-1], d[:-1], foot[1:], d[1:])
+        bad = cross | (long & (r.upsilon_exit < 0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            out.append(Crossing(st.index, st.crease, st.side, float(s[i]),
+                                float(np.min(r.upsilon_exit[long], initial=np.inf))))
+    return out
+
+
 def valley_along(config: Configuration) -> np.ndarray:
     """Per grid point, whether the crease of ``config`` is a valley seen from +z (the side
     the flat pattern is drawn on, x right, y up): the right flap lies on the top side of

@@ -278,3 +278,101 @@ def test_a_widening_stuck_at_a_width_is_solved_again_reaching_the_full_edge():
     assert [a for a in asked if a[1]] == [(0.25, True)]
     assert w.scales[0] == 0.25 and w.scales[-1] == 1.0 and not w.stopped
     assert w.solution.evaluation.total == pytest.approx(0.04)
+
+
+# --- growing a pattern one crease at a time ----------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Grown:
+    """The first ``m`` creases of a pattern, the last at ``last`` of its place, all at
+    ``scale`` of the width: the fold ``x`` has ``upsilon = 1 - x e`` with the pattern's
+    extent ``e = scale (m - 1 + last)`` (each crease adds to where the rulings of the
+    fold reach their edge of regression), and energy ``e x^2``."""
+
+    m: int
+    scale: float
+    last: float
+
+    @property
+    def extent(self) -> float:
+        return self.scale * (self.m - 1 + self.last)
+
+    def evaluate(self, tau: np.ndarray, gamma: np.ndarray) -> _Evaluation:
+        x = float(tau[0])
+        upsilon = 1.0 - x * self.extent
+        total = self.extent * x * x if upsilon > 0 else ABSURD
+        return _Evaluation(total, upsilon, _Crease(np.full(4, float(gamma[0]))))
+
+
+def _grown_solve_on(stop: tuple[int, float] | None = None, log: list | None = None):
+    """Every solve ends where ``upsilon = 0.1`` on its own pattern, ``x = 0.9 / e``, so
+    that the next crease, added at its place, makes that fold infeasible
+    (``upsilon = 0.1 - 0.9 / m``); ``stop = (m, last)``: the time limit ends that solve."""
+    def solve_on(model, tau, gamma, *, margin=None, start_margin=None, reach=False):
+        required = 1e-3 if margin is None else margin
+        required = required if start_margin is None else start_margin
+        if model.evaluate(tau, gamma).min_upsilon < required:
+            raise InfeasibleStartError(f"start infeasible on {model.m} creases at {model.last}")
+        if log is not None:
+            log.append((model.m, model.scale, model.last))
+        x = 0.9 / model.extent
+        if stop == (model.m, model.last):
+            return _solution(model, x, "time limit reached", False)
+        return _solution(model, x, "Optimization terminated successfully", True)
+    return solve_on
+
+
+def _grow(count: int, x0: float, **kw):
+    from foldopt.continuation import solve_by_growing
+
+    return solve_by_growing(_Grown, count, _grown_solve_on(**kw), np.array([x0]),
+                            np.array([1.0]))
+
+
+def test_a_pattern_whose_start_is_feasible_is_solved_at_once():
+    log = []
+    w = _grow(4, 0.1, log=log)  # upsilon 0.6 on the whole pattern
+    assert log == [(4, 1.0, 1.0)]
+    assert w.model == _Grown(4, 1.0, 1.0) and w.describe() == ""
+
+
+def test_a_pattern_is_grown_one_crease_at_a_time_from_its_first_two():
+    """x0 = 0.5: infeasible on the whole pattern (extent 4) and on the first two
+    creases (extent 2), feasible on those at half the width. Each next crease starts
+    from the fold before it: at its place that fold is past its edge of regression
+    (upsilon 0.1 - 0.9 / m < 0), so the crease is moved out from the sheet's edge, in
+    steps, while the fold stays feasible (``last`` < m / 9 at the first step)."""
+    log = []
+    w = _grow(4, 0.5, log=log)
+    assert w.model == _Grown(4, 1.0, 1.0) and not w.stopped
+    assert w.first == 2 and w.scales[0] == 0.5 and w.scales[-1] == 1.0
+    assert [g[-1] for g in w.grown] == [1.0, 1.0]
+    assert w.grown[0][0] < 2 / 9 and w.grown[1][0] < 3 / 9
+    # the creases were added in order, each from the fold of the ones before it
+    assert [m for m, _, _ in log] == sorted(m for m, _, _ in log)
+    assert all(scale == 1.0 for m, scale, _ in log if m > 2)
+    assert w.solution.evaluation.min_upsilon == pytest.approx(0.1)
+    text = w.describe()
+    assert "adding the creases one at a time" in text and "creases 2 to 3" in text
+
+
+def test_the_time_limit_while_growing_gives_the_fold_of_the_creases_so_far():
+    w = _grow(5, 0.5, stop=(3, 1.0))  # the third crease's solve at its place is stopped
+    assert w.stopped and w.model == _Grown(3, 1.0, 1.0)
+    assert "first 3 of 5 creases" in w.solution.message
+    assert not w.solution.success
+
+
+def test_a_crease_that_cannot_be_added_says_which():
+    """A pattern whose first two creases fold but whose third cannot be added (every
+    start on three creases refused): the error names the crease and the count."""
+    from foldopt.continuation import solve_by_growing
+
+    def solve_on(model, tau, gamma, **kw):
+        if model.m == 3:
+            raise InfeasibleStartError("the start is past its edge of regression")
+        return _grown_solve_on()(model, tau, gamma, **kw)
+
+    with pytest.raises(InfeasibleStartError, match="adding crease 2 of 3"):
+        solve_by_growing(_Grown, 3, solve_on, np.array([0.5]), np.array([1.0]))
