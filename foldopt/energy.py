@@ -363,12 +363,16 @@ class EnergyModel:
             if counted != "ends" or not breaks[k].size:
                 continue
             for x in breaks[k].tolist():
-                pts = disc.points(np.array([k, k]), np.array([x - eps, x + eps]))
-                r = self._kernel(pts, local, True)
-                ends = r.exits.through != EXIT_EDGE
+                pts = disc.points(np.full(4, k), x + eps * np.array([-2.0, -1.0, 1.0, 2.0]))
+                r = self._kernel(pts, local, False)
+                ends = r.exits.through[1:3] != EXIT_EDGE
                 if ends[0] == ends[1]:
                     continue  # no jump: not a corner of the counted class
                 j = 1 if ends[1] else 0  # the counted side of x
+                # e_R(s*) from the counted side: extrapolated linearly from s* -+ eps and
+                # s* -+ 2 eps (their values differ from it by eps de_R/ds, and that is
+                # large where the rulings fan out across a short end panel)
+                e_at = 2.0 * r.density[1 + j] - r.density[3 * j]
                 sigma = SIGMAS[k]
                 at = self._kernel(disc.points(np.array([k]), np.array([x])), local, True)
                 sf, cf = at.side, at.crease
@@ -385,7 +389,7 @@ class EnergyModel:
                 d_beta = to_local_inputs(cf, sigma, sf.d.beta)[:, 0]  # (5,)
                 blocks = self.basis.local_jacobian_blocks(at.points.vander)[:, 0]  # (5, 2size)
                 ds = -(sigma * along) * (d_beta @ blocks) / dh_ds
-                out += (-1.0 if j == 1 else 1.0) * r.density[j] * ds
+                out += (-1.0 if j == 1 else 1.0) * e_at * ds
         return out
 
     def _kernel(self, points: Points, local: np.ndarray, derivatives: bool) -> Rulings:

@@ -63,3 +63,36 @@ def test_cases_cover_end_exits():
         ev = model.evaluate(*random_fold(seed, tilt))
         counts += sum(int(np.count_nonzero(e.through)) for e in ev.exits.values())
     assert counts > 20
+
+
+@pytest.mark.parametrize("tilt", [-0.03, -0.01, 0.0])
+def test_gradient_of_a_side_counting_only_end_rulings(tilt):
+    """``counted=("ends", ...)`` (a pattern's covered side): the energy jumps at the
+    ruling through a corner, and the gradient's Leibniz term takes the ruling energy
+    there. The tilts put that ruling a few hundredths from an end, where the ruling
+    energy climbs from 0 to its value across a short end panel: the term must take
+    it at the root itself, not a step beside it (that step, 1e-7 of the length, made
+    the gradient 1.4e-6 .. 4.2e-6 of its largest entry off here; now 1e-8 .. 4e-8)."""
+    model = EnergyModel(_sheet("circle"), degree=6, nodes=64, K=30.0, gamma0=np.pi / 2,
+                        counted=("ends", "all"))
+    rng = np.random.default_rng(0)
+    decay = (1 + np.arange(7)) ** 2
+    tau = np.zeros(7)
+    gamma = np.zeros(7)
+    tau[0], gamma[0] = tilt, 1.3
+    tau += 0.002 * rng.normal(size=7) / decay
+    gamma += 0.05 * rng.normal(size=7) / decay
+    ev = model.evaluate(tau, gamma, gradient=True)
+    assert ev.min_upsilon > 0, "the test point must be feasible"
+    assert ev.bending["left"] > 0 and ev.breakpoints["left"].size, \
+        "the left side must have a corner ruling and end rulings that count"
+    x = np.concatenate([tau, gamma])
+    fd = np.zeros_like(x)
+    for j in range(x.size):
+        h = 1e-6
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        fd[j] = (model.evaluate(xp[:7], xp[7:]).total
+                 - model.evaluate(xm[:7], xm[7:]).total) / (2 * h)
+    np.testing.assert_allclose(ev.gradient, fd, rtol=0, atol=3e-7 * np.abs(fd).max())
