@@ -167,16 +167,20 @@ class Problem:
         """Refuse more equality constraints than free coefficients (SLSQP's native
         routine is driven past what it supports there, and can crash the process)."""
         A = self.equalities()
-        rows = (0 if A is None else A.shape[0]) + (6 if self.closure is not None else 0)
+        rows = ((0 if A is None else A.shape[0]) + (6 if self.closure is not None else 0)
+                + getattr(self.model, "equality_count", 0))
         free = self.x0.size
         if rows < free:
             return
         n = self.model.inflections.size
+        later = getattr(self.model, "equality_count", 0)
         raise BasisTooSmallError(
             f"the crease has {n} inflection(s); foldopt sets tau = 0"
             + ("" if self.mode == "uniform" else " and gamma' = 0")
             + " at each (docs/geometry.md, inflections)"
             + (" and closes the fold (6 conditions)" if self.closure is not None else "")
+            + (f", and on the pattern's later creases tau_side = 0 at theirs ({later} "
+               f"conditions)" if later else "")
             + f": {rows} equality conditions, but the basis has only {free} free "
             f"coefficients; raise basis.degree until there are more than {rows}")
 
@@ -195,6 +199,10 @@ class Problem:
         A = self.equalities()
         if A is not None:
             out.append({"type": "eq", "fun": lambda x: A @ x, "jac": lambda x: A})
+        if getattr(self.model, "equality_count", 0):  # a pattern's later inflections
+            out.append({"type": "eq", "fun": lambda x: self.model.equalities(self.at(x)),
+                        "jac": lambda x: self._select(self.model.equality_jacobian(
+                            self.at(x)))})
         if self.closure is not None:
             out.append({"type": "eq", "fun": lambda x: self.closure_at(x).residual,
                         "jac": lambda x: self._select(self.closure_at(x).jacobian)})

@@ -13,10 +13,11 @@ and the energy is the sum over the creases of their single-crease energies
   ``C_k-1``'s right side, counted there);
 - every crease's crease energy, with its own ``K`` and ``gamma0``.
 
-Constraints: ``upsilon_exit >= margin`` on every counted ruling, and each
+Constraints: ``upsilon_exit >= margin`` on every counted ruling, each
 crease's fold angle in ``(0, pi)`` with the sign its mountain/valley assignment
-asks (``signs[k] gamma_k``). Exact gradients by the chain rule through the
-propagation.
+asks (``signs[k] gamma_k``), and at the inflections of the later creases of an open
+pattern, their right side's ``tau_side = 0`` (:meth:`PatternModel.equalities`).
+Exact gradients by the chain rule through the propagation.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
-from foldopt.conventions import EXIT_EDGE, SIDES
+from foldopt.conventions import EXIT_EDGE, SIDES, SIGMAS
 from foldopt.energy import GAMMA_MARGIN, EnergyModel, Evaluation
 from foldopt.pattern import Pattern
 from foldopt.quadrature import gauss_legendre, periodic_trapezoid
@@ -123,9 +124,20 @@ class PatternModel:
         self.s, self.weights = first.s, first.weights
         self.matrices = first.matrices
         for k, model in enumerate(self.models):
+            if model.inflections.size and pattern.closed:
+                raise ValueError(f"crease {k} has inflections: a closed pattern of several "
+                                 f"creases needs creases that turn one way (no kappa_g = 0); "
+                                 f"open patterns of creases with inflections fold, closed "
+                                 f"ones are not checked yet")
+        #: per later crease with inflections, the rows giving its right (free) side's
+        #: ``tau_side = tau + sigma gamma' / 2`` there from its coefficients
+        #: (:meth:`equalities`)
+        self._inflection_rows = []
+        for k, model in enumerate(self.models[1:], start=1):
             if model.inflections.size:
-                raise ValueError(f"crease {k} has inflections: a pattern of several creases "
-                                 f"needs creases that turn one way (no kappa_g = 0)")
+                V, V1 = model.basis.matrices(model.inflections, derivatives=1)
+                self._inflection_rows.append(
+                    (k, np.concatenate([V, 0.5 * SIGMAS[1] * V1], axis=1)))
         self.evaluations = 0
         #: per crease but the last, the right rulings that carry its fold to the next
         #: (FIT_DENSITY per node), their weights, and d(local inputs)/d(coefficients)
@@ -209,6 +221,33 @@ class PatternModel:
             g_rows = ev.signs[k] * (V @ chain[size:])
             rows += [g_rows, -g_rows]
         return np.concatenate(rows)
+
+    def equalities(self, ev: PatternEvaluation) -> np.ndarray | None:
+        """At each inflection of a later crease, its right side's ``tau_side`` (to be 0),
+        or None if no later crease has inflections.
+
+        Crease 0 gets ``tau = gamma' = 0`` at its inflections as linear conditions
+        (:class:`foldopt.optimize.Problem`; ``docs/geometry.md``, inflections). A later
+        crease's left ``tau_side`` vanishes there by itself (the strip's rulings cross
+        it where ``kappa_n = 0``), but its right one is ``-gamma_k'``, which nothing
+        holds at 0: its rulings there turn along the crease, and beside the
+        inflection they run back across it (an open crease's sheet has no boundary
+        there, ``v_exit = 0``), so energy and gradient would be wrong. These
+        conditions are nonlinear in crease 0's coefficients (through the propagation).
+        """
+        if not self._inflection_rows:
+            return None
+        return np.concatenate([R @ np.concatenate(ev.coefficients[k])
+                               for k, R in self._inflection_rows])
+
+    def equality_jacobian(self, ev: PatternEvaluation) -> np.ndarray:
+        """The Jacobian of :meth:`equalities` by crease 0's ``concatenate([tau, gamma])``."""
+        return np.concatenate([R @ ev.chains[k] for k, R in self._inflection_rows])
+
+    @property
+    def equality_count(self) -> int:
+        """How many conditions :meth:`equalities` gives."""
+        return sum(R.shape[0] for _, R in self._inflection_rows)
 
     def describe_violation(self, ev: PatternEvaluation, margin: float,
                            which: str = "starting") -> str:
