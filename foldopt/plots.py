@@ -474,8 +474,30 @@ def equal_box(ax, pts: np.ndarray) -> np.ndarray:
     ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
     ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
     ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
-    ax.set_box_aspect(span, zoom=0.9)  # room for the axis labels at the figure's edges
+    # a copy: matplotlib scales the array it is given in place (it would then no
+    # longer be the box's sides, in the data's units, that the ticks are chosen from)
+    ax.set_box_aspect(tuple(float(v) for v in span), zoom=0.9)  # room for the labels
     return span
+
+
+def equal_ticks(ax, span: np.ndarray, cam: np.ndarray) -> None:
+    """Ticks on the 3-D axes ``ax`` of sides ``span`` (:func:`equal_box`), seen from
+    ``cam``: about a fifth of the longest side apart on x and y (at equal scales a short
+    axis keeps its labels as far apart as a long one); on the vertical axis, seen
+    foreshortened by cos(elevation) from above, a spacing widened to match, but never
+    so wide that the axis shows fewer than three ticks (its range stays readable). Call
+    after :func:`equal_box` has set the limits."""
+    nice = matplotlib.ticker.MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10])
+    ticks = nice.tick_values(0.0, float(span.max()))
+    base = float(ticks[1] - ticks[0])
+    vertical = math.sqrt(max(1.0 - float(cam[2]) ** 2, 0.0))
+    z_step = _nice_step(base / max(vertical, 0.2))
+    lo, hi = ax.get_zlim()
+    while math.floor(hi / z_step) - math.ceil(lo / z_step) < 2:  # fewer than three ticks
+        z_step = _nice_step(0.5 * z_step * (1 - 1e-6))
+    for axis, step in ((ax.xaxis, base), (ax.yaxis, base), (ax.zaxis, z_step)):
+        axis.set_major_locator(matplotlib.ticker.MultipleLocator(step))
+    ax.tick_params(labelsize="small", pad=0)
 
 
 def _shade(normals: np.ndarray, color: str, light: np.ndarray) -> np.ndarray:
@@ -659,17 +681,7 @@ def _draw_folded(ax, config: Configuration, unit: str | None = None, *,
             linewidths=0.35 if not flat else 0.8, zorder=1))
     ax.plot(*f.crease_xyz.T, color=CREASE_COLOR, linewidth=2.4, label="crease", zorder=5)
     span = equal_box(ax, pts)
-    # Ticks about a fifth of the longest axis apart on every axis: at equal scales a
-    # short axis keeps its labels as far apart as a long one; the vertical axis, seen
-    # foreshortened by cos(elevation) from above, gets a spacing widened to match.
-    ticks = matplotlib.ticker.MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]).tick_values(
-        0.0, float(span.max()))
-    base = float(ticks[1] - ticks[0])
-    vertical = math.sqrt(max(1.0 - float(cam[2]) ** 2, 0.0))
-    for axis, step in ((ax.xaxis, base), (ax.yaxis, base),
-                       (ax.zaxis, _nice_step(base / max(vertical, 0.2)))):
-        axis.set_major_locator(matplotlib.ticker.MultipleLocator(step))
-    ax.tick_params(labelsize="small", pad=0)
+    equal_ticks(ax, span, cam)
     elev, azim = _view_angles(cam)
     ax.view_init(elev=elev, azim=azim)
     ax.set_xlabel("x" + _in(unit))

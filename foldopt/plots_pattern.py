@@ -9,10 +9,10 @@
 
 from __future__ import annotations
 
-import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from foldopt.export_pattern import MV_COLORS, build_pattern_mesh, pattern_outline
@@ -25,6 +25,7 @@ from foldopt.plots import (
     _unit,
     _view_angles,
     equal_box,
+    equal_ticks,
 )
 from foldopt.result import Result, pattern_creases, strips
 
@@ -32,6 +33,8 @@ from foldopt.result import Result, pattern_creases, strips
 STRIP_COLORS = ("#56B4E9", "#E69F00", "#009E73", "#CC79A7", "#F0E442", "#0072B2", "#D55E00")
 BAND_COLOR = "#bdbdbd"
 MV_WORDS = {"M": "mountain", "V": "valley"}
+#: The folded figure's legend names the strips' colours up to this many strips.
+MAX_STRIP_LEGEND = 8
 
 
 def _strip_color(strip) -> str:
@@ -108,19 +111,23 @@ def pattern_folded_figure(result: Result) -> Figure:
         ax.plot(*c.solution.fields.crease_xyz.T, color=MV_COLORS[c.assignment],
                 linewidth=2.0, zorder=5)
     span = equal_box(ax, np.concatenate([mesh.xyz, crease_pts]))
-    ticks = matplotlib.ticker.MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]).tick_values(
-        0.0, float(span.max()))
-    step = float(ticks[1] - ticks[0])
-    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(matplotlib.ticker.MultipleLocator(step))
-    ax.tick_params(labelsize="small", pad=0)
+    equal_ticks(ax, span, cam)
     elev, azim = _view_angles(cam)
     ax.view_init(elev=elev, azim=azim)
     unit = _unit(result)
     ax.set_xlabel("x" + _in(unit))
     ax.set_ylabel("y" + _in(unit))
     ax.set_zlabel("z" + _in(unit))
-    ax.legend(handles=_mv_handles(), fontsize="small", loc="upper left")
+    handles = _mv_handles()
+    shown = [st for st in sorted(by_index.values(), key=lambda st: st.index)
+             if st.kind != "band"]
+    if len(shown) <= MAX_STRIP_LEGEND:  # else the strips' colours are in the pattern figure
+        handles += [Patch(facecolor=_strip_color(st), label=f"strip {st.index}")
+                    for st in shown]
+    if any(st.kind == "band" for st in by_index.values()):
+        handles.append(Patch(facecolor=BAND_COLOR, label="band"))
+    ax.legend(handles=handles, fontsize="small", loc="upper left",
+              ncol=2 if len(handles) > 6 else 1)
     ax.set_title(f"{result.name}: folded shape, {len(cs)} creases, {len(by_index)} strips")
     return fig
 

@@ -471,3 +471,51 @@ def test_3d_view_shows_the_crease(real_small_result, monkeypatch):
         shown.append(bool(np.any((patch[:, 0] > 0.8) & (patch[:, 1] < 0.25)
                                  & (patch[:, 2] < 0.25))))
     assert np.mean(shown) > 0.9, shown
+
+
+def _in_mm(result, scale: float = 50.0):
+    """``result`` read at real size: one model length is ``scale`` mm."""
+    from foldopt.result import in_physical_units
+    from foldopt.units import UnitSystem
+
+    system = UnitSystem("mm", scale, 2e-4, 4e9, 0.3, 0.1, float(result.gamma0))
+    return in_physical_units(dataclasses.replace(result, units=system))
+
+
+def _tick_counts(fig) -> list[int]:
+    ax = next(a for a in fig.axes if a.name == "3d")
+    return [len(_tick_boxes(fig, axis)) for axis in (ax.xaxis, ax.yaxis, ax.zaxis)]
+
+
+@pytest.mark.parametrize("scale", [None, 50.0, 0.02])
+def test_3d_ticks_few_at_any_size(scale, real_small_result, small_pleat_h5):
+    """The folded figures of one crease and of several keep a few tick labels on every
+    3-D axis, the vertical one at least three, whatever the length unit (before, a
+    result in mm had hundreds: the tick spacing was taken from the box's sides after
+    matplotlib had normalised them in place). Labels do not overlap."""
+    from foldopt.plots_pattern import pattern_folded_figure
+    from foldopt.store import read_result
+
+    pleat = read_result(small_pleat_h5)
+    cases = [(plots.folded_figure, real_small_result), (pattern_folded_figure, pleat)]
+    for draw, result in cases:
+        r = result if scale is None else _in_mm(result, scale)
+        fig = draw(r)
+        counts = _tick_counts(fig)
+        assert all(2 <= n <= 9 for n in counts[:2]), (draw.__name__, scale, counts)
+        assert 3 <= counts[2] <= 9, (draw.__name__, scale, counts)
+        ax = next(a for a in fig.axes if a.name == "3d")
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            boxes = _tick_boxes(fig, axis)
+            assert not any(a.overlaps(b) for a, b in itertools.pairwise(boxes)), (
+                draw.__name__, scale, [t.get_text() for t in axis.get_ticklabels()])
+
+
+def test_pattern_folded_legend_names_the_strips(small_pleat_h5):
+    from foldopt.plots_pattern import pattern_folded_figure
+    from foldopt.store import read_result
+
+    fig = pattern_folded_figure(read_result(small_pleat_h5))
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert texts[:2] == ["mountain", "valley"]
+    assert "strip 1" in texts and "strip 2" in texts
