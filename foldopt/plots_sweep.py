@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from foldopt.paths import atomic_path
 from foldopt.sweep import DONE, NOT_CONVERGED, STATUS_CODES, SweepData, read_sweep
@@ -32,9 +33,14 @@ MAX_LINES = 8
 
 QUANTITIES = (
     ("energy/total", "total energy"),
-    ("reduction", "reduction vs planar-uniform"),
+    ("reduction", "reduction vs planar-uniform (%)"),
     ("gamma_range", "fold-angle range max - min (rad)"),
 )
+
+
+#: Quantities drawn scaled (the file stores the reduction as a fraction; figures, like the
+#: summary, say per cent).
+SCALE = {"reduction": 100.0}
 
 
 def _flat(data: SweepData) -> np.ndarray:
@@ -56,7 +62,7 @@ def _axis_values(data: SweepData, k: int) -> tuple[np.ndarray, list[str] | None]
 
 def _lines(data: SweepData, name: str, k: int) -> list[tuple[str, np.ndarray]]:
     """The quantity along axis ``k``: one (label, values) per combination of the others."""
-    return _lines_of(data, data.arrays[name], k)
+    return _lines_of(data, np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0), k)
 
 
 def _lines_of(data: SweepData, arr: np.ndarray, k: int) -> list[tuple[str, np.ndarray]]:
@@ -105,6 +111,11 @@ def axis_figure(data: SweepData, k: int) -> Figure:
         ax.set_title(title, fontsize=10)
         if ticks is not None:
             ax.set_xticks(x, ticks)
+        elif np.all(np.isfinite(x)) and np.allclose(x, np.round(x)):  # an integer axis
+            if len(x) <= 12:
+                ax.set_xticks(x, [f"{v:.0f}" for v in x])
+            else:
+                ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(alpha=0.3)
     _, labels = axes[0].get_legend_handles_labels()
     if labels:
@@ -124,7 +135,7 @@ def heatmap_figure(data: SweepData, i: int = 0, j: int = 1) -> Figure:
                  if m not in (i, j)]
         note = " (" + ", ".join(fixed) + ")"
     for ax, (name, title) in zip(axes, QUANTITIES, strict=True):
-        arr = data.arrays[name]
+        arr = np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0)
         index = [0] * arr.ndim
         index[i], index[j] = slice(None), slice(None)
         grid = arr[tuple(index)]

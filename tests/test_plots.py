@@ -519,3 +519,38 @@ def test_pattern_folded_legend_names_the_strips(small_pleat_h5):
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert texts[:2] == ["mountain", "valley"]
     assert "strip 1" in texts and "strip 2" in texts
+
+
+def _sweep_data():
+    """A 3 x 2 sweep over material.K and creases.count, made up (only the figures read it)."""
+    from foldopt.sweep import SweepData
+
+    shape = (3, 2)
+    reduction = np.array([[0.25, 0.30], [0.20, 0.22], [0.10, 0.12]])
+    arrays = {"energy/total": np.ones(shape), "baseline/energy/total": 1.2 * np.ones(shape),
+              "reduction": reduction, "gamma_range": 0.1 * np.ones(shape),
+              "status": np.zeros(shape, int)}
+    axes = (("material.K", np.array([5.0, 20.0, 50.0]), ("5", "20", "50")),
+            ("creases.count", np.array([2.0, 3.0]), ("2", "3")))
+    return SweepData("pleat", False, axes, arrays, None, None, None)
+
+
+def test_sweep_figures_integer_axis_and_reduction_in_percent():
+    """An integer axis (creases.count) has integer ticks only (before: 2.0, 2.2, ...,
+    3.0); the reduction is drawn in per cent, as its title says (before: a fraction)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from foldopt.plots_sweep import axis_figure, heatmap_figure
+
+    data = _sweep_data()
+    fig = axis_figure(data, 1)
+    FigureCanvasAgg(fig).draw()
+    for ax in fig.axes:
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["2", "3"]
+    red = fig.axes[1]
+    assert "%" in red.get_title()
+    ys = np.concatenate([ln.get_ydata() for ln in red.get_lines()])
+    np.testing.assert_allclose(np.sort(ys), np.sort(100 * data.arrays["reduction"].ravel()))
+    heat = heatmap_figure(data)
+    assert "%" in heat.axes[1].get_title()
+    np.testing.assert_allclose(heat.axes[1].images[0].get_array(), 100 * data.arrays["reduction"])
