@@ -14,6 +14,7 @@ Only ``foldopt plot-sweep`` (and ``foldopt plot SWEEP.h5``) imports this module.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import matplotlib
@@ -184,8 +185,17 @@ def _rulings(data: SweepData) -> dict[str, tuple[np.ndarray | None, np.ndarray, 
     return out
 
 
+def _pattern(data: SweepData) -> bool:
+    """Whether the sweep is of a pattern of several creases (its points' ruling angles
+    are those of crease 0, the only ones a sweep summary keeps)."""
+    return (re.search(r"^creases:", data.base_yaml, re.MULTILINE) is not None
+            or any(key.startswith("creases.") for key, _n, _l in data.axes))
+
+
 def rulings_spread_figure(data: SweepData) -> Figure:
-    """Ruling angles along the crease over the whole sweep, and their spread."""
+    """Ruling angles along the crease over the whole sweep, and their spread; for a
+    pattern, crease 0's (said in the title), without the paper's bound, which is
+    about one crease (a quarter circle)."""
     rulings = _rulings(data) if data.t is not None else {}
     if not rulings:
         raise ValueError("the sweep has no finished point: no ruling angles to draw")
@@ -213,7 +223,9 @@ def rulings_spread_figure(data: SweepData) -> Figure:
         worst = max(worst, float(spread.max()))
         ax_spread.plot(t, spread, color=color, ls=style,
                        label=f"{side}: max {spread.max():.3g} rad")
-    ax_spread.axhline(PAPER_SPREAD, color="k", ls="--", lw=1, label="paper: 0.02 rad")
+    pattern = _pattern(data)
+    if not pattern:
+        ax_spread.axhline(PAPER_SPREAD, color="k", ls="--", lw=1, label="paper: 0.02 rad")
     ax_beta.set_xlabel("(s - s0) / (s1 - s0)")
     ax_beta.set_ylabel("ruling angle beta (rad)")
     ax_beta.set_title(title, fontsize=10)
@@ -225,7 +237,7 @@ def rulings_spread_figure(data: SweepData) -> Figure:
     for ax in (ax_beta, ax_spread):
         ax.grid(alpha=0.3)
     flat = int(np.count_nonzero(_flat(data)))
-    fig.suptitle(f"{data.name}: ruling angles" + (
+    fig.suptitle(f"{data.name}: ruling angles" + (" of crease 0" if pattern else "") + (
         f" ({flat} points that relax flat left out: a flat sheet has no rulings)"
         if flat and data.beta_left is not None else ""))
     return fig

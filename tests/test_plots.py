@@ -554,3 +554,22 @@ def test_sweep_figures_integer_axis_and_reduction_in_percent():
     heat = heatmap_figure(data)
     assert "%" in heat.axes[1].get_title()
     np.testing.assert_allclose(heat.axes[1].images[0].get_array(), 100 * data.arrays["reduction"])
+
+
+@pytest.mark.parametrize("pattern", [True, False])
+def test_sweep_rulings_of_a_pattern_say_crease_0(pattern):
+    """A pattern's sweep keeps crease 0's ruling angles: the title says so and the
+    paper's one-crease bound (0.02 rad) is not drawn; one crease's sweep keeps it."""
+    from foldopt.plots_sweep import rulings_spread_figure
+
+    data = _sweep_data()
+    t = np.linspace(0.0, 1.0, 11)
+    beta = 1.5 + 0.01 * np.arange(6).reshape(3, 2, 1) * t
+    axes = data.axes if pattern else (data.axes[0], ("crease.kappa_g", np.array([0.5, 1.0]),
+                                                     ("0.5", "1")))
+    data = dataclasses.replace(data, axes=axes, t=t, beta_left=beta, beta_right=beta,
+                               base_yaml="name: p\n")
+    fig = rulings_spread_figure(data)
+    labels = fig.axes[1].get_legend_handles_labels()[1]
+    assert ("crease 0" in fig.get_suptitle()) is pattern
+    assert any(lab.startswith("paper") for lab in labels) is not pattern
