@@ -183,12 +183,29 @@ def _spec_keys(result: Result) -> dict[str, object]:
     return flat
 
 
+def _derived(spec: dict[str, object], key: str) -> bool:
+    """Whether ``key`` of a flattened spec is a pattern's per-crease value copied from
+    the material's (``creases.K`` from ``material.K``): the user wrote the one only."""
+    value = spec.get(key)
+    base = spec.get("material." + key.split(".", 1)[1]) if key.startswith("creases.") \
+        else None
+    return isinstance(value, list) and bool(value) and base is not None \
+        and all(v == base for v in value)
+
+
+def _crease_words(results: Sequence[Result], what: str = "crease") -> str:
+    """What the one-crease figures of ``results`` draw: ``the crease``, or for patterns
+    ``crease 0`` (their other creases are in the pattern's own figures)."""
+    return f"{what} 0" if any(r.creases for r in results) else f"the {what}"
+
+
 def _differing_keys(results: Sequence[Result]) -> list[str]:
     """The spec keys whose values are not the same in all ``results`` (``name`` only if
     nothing else differs)."""
     specs = [_spec_keys(r) for r in results]
     keys = sorted({k for spec in specs for k in spec})
-    differ = [k for k in keys if len({repr(spec.get(k)) for spec in specs}) > 1]
+    differ = [k for k in keys if len({repr(spec.get(k)) for spec in specs}) > 1
+              and not all(_derived(spec, k) for spec in specs)]
     if differ != ["name"]:
         differ = [k for k in differ if k != "name"]
     return differ
@@ -322,9 +339,10 @@ def fields_figure(results: Result | Sequence[Result],
     ax_tau, ax_gamma = fig.subplots(2, 1, sharex=True)
     _draw_fields(ax_tau, ax_gamma, rs, labels=labels)
     if len(rs) == 1:
-        fig.suptitle(f"{rs[0].name}: torsion and fold angle along the crease")
+        fig.suptitle(f"{rs[0].name}: torsion and fold angle along {_crease_words(rs)}")
     else:
-        fig.suptitle("torsion and fold angle along the crease\n" + _names(rs, labels),
+        fig.suptitle(f"torsion and fold angle along {_crease_words(rs)}\n"
+                     + _names(rs, labels),
                      fontsize="medium")
     return fig
 
@@ -888,7 +906,8 @@ def regression_compare_figure(results: Sequence[Result],
         handles, entries, loc="outside lower center", ncols=min(4, len(entries)),
         fontsize="small",
     )
-    fig.suptitle("edge of regression and ruling energy (dashed: planar-uniform start)\n"
+    of = " of crease 0" if any(r.creases for r in rs) else ""
+    fig.suptitle(f"edge of regression and ruling energy{of} (dashed: planar-uniform start)\n"
                  + _names(rs, labels), fontsize="medium")
     return fig
 
@@ -929,10 +948,11 @@ def deviation_figure(results: Result | Sequence[Result],
     lo, hi = ax.get_ylim()
     if hi - lo < 1e-9:
         ax.set_ylim(-0.05, 1.0)
+    which = _crease_words(rs, "folded crease")
     if single:
-        fig.suptitle(f"{rs[0].name}: planar deviation of the folded crease")
+        fig.suptitle(f"{rs[0].name}: planar deviation of {which}")
     else:
-        fig.suptitle("planar deviation of the folded crease\n" + _names(rs, labels),
+        fig.suptitle(f"planar deviation of {which}\n" + _names(rs, labels),
                      fontsize="medium")
     return fig
 

@@ -573,3 +573,31 @@ def test_sweep_rulings_of_a_pattern_say_crease_0(pattern):
     labels = fig.axes[1].get_legend_handles_labels()[1]
     assert ("crease 0" in fig.get_suptitle()) is pattern
     assert any(lab.startswith("paper") for lab in labels) is not pattern
+
+
+def test_pattern_overlay_labels_and_titles(small_pleat_h5):
+    """Two pattern results that differ in material.K only: labelled ``K=...`` (before:
+    ``creases.K=[50, 50, 50], material.K=50``, creases.K being copied from material.K),
+    and the one-crease overlays say they draw crease 0."""
+    import yaml
+
+    from foldopt.store import read_result
+
+    pleat = read_result(small_pleat_h5)
+    spec = yaml.safe_load(pleat.spec_yaml)
+    assert spec["creases"]["K"] == [spec["material"]["K"]] * 3  # the derived copy
+    other = dict(spec, material=dict(spec["material"], K=50.0),
+                 creases=dict(spec["creases"], K=[50.0] * 3))
+    stiff = dataclasses.replace(pleat, spec_yaml=yaml.safe_dump(other))
+    assert plots.run_labels([pleat, stiff]) == ["K=20", "K=50"]
+    hand = dict(other, creases=dict(spec["creases"], K=[20.0, 50.0, 20.0]))
+    mixed = dataclasses.replace(pleat, spec_yaml=yaml.safe_dump(hand))
+    # per-crease values the user wrote stay in the label
+    assert plots.run_labels([pleat, mixed]) == ["creases.K=[20, 20, 20], material.K=20",
+                                                "creases.K=[20, 50, 20], material.K=50"]
+    rs = [pleat, stiff]
+    assert "crease 0" in plots.fields_figure(rs).get_suptitle()
+    assert "crease 0" in plots.deviation_figure(rs).get_suptitle()
+    assert "crease 0" in plots.regression_compare_figure(rs).get_suptitle()
+    single = make_quarter_circle_result()
+    assert "crease 0" not in plots.fields_figure(single).get_suptitle()
