@@ -28,10 +28,11 @@ import numpy as np
 
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
 from foldopt.conventions import EXIT_EDGE, SIDES, SIGMAS
+from foldopt.crease import SheetError
 from foldopt.energy import GAMMA_MARGIN, EnergyModel, Evaluation
 from foldopt.pattern import Pattern
 from foldopt.quadrature import gauss_legendre, periodic_trapezoid
-from foldopt.strips import Propagated, arrivals, propagate
+from foldopt.strips import Propagated, TooFewArrivals, arrivals, propagate
 
 
 def pattern_basis(pattern: Pattern, k: int, degree: int) -> Basis:
@@ -125,10 +126,11 @@ class PatternModel:
         self.matrices = first.matrices
         for k, model in enumerate(self.models):
             if model.inflections.size and pattern.closed:
-                raise ValueError(f"crease {k} has inflections: a closed pattern of several "
-                                 f"creases needs creases that turn one way (no kappa_g = 0); "
-                                 f"open patterns of creases with inflections fold, closed "
-                                 f"ones are not checked yet")
+                raise SheetError(f"crease {k} has inflections (kappa_g = 0 at s = "
+                                 f"{model.inflections[0]:.4g}): a closed pattern of several "
+                                 f"creases needs creases that turn one way; open patterns of "
+                                 f"creases with inflections fold, closed ones are not "
+                                 f"supported yet")
         #: per later crease with inflections, the rows giving its right (free) side's
         #: ``tau_side = tau + sigma gamma' / 2`` there from its coefficients
         #: (:meth:`equalities`)
@@ -183,7 +185,15 @@ class PatternModel:
                     right = model._kernel(pts, local, True)
                 nxt = self.models[k + 1]
                 arr = arrivals(right, w, self.pattern.links[k], self.pattern.creases[k + 1])
-                prop = propagate(arr, nxt.basis, pts.size)
+                try:
+                    prop = propagate(arr, nxt.basis, pts.size)
+                except TooFewArrivals as exc:
+                    raise SheetError(
+                        f"creases {k} and {k + 1}: only {exc.arrived} of the "
+                        f"{pts.size} rulings of crease {k} that carry its fold reach crease "
+                        f"{k + 1} (its series needs {exc.needed}); the others leave the "
+                        f"strip by its ends or meet before it: make creases.spacing "
+                        f"smaller, or the creases longer") from None
                 props.append(prop)
                 coeffs.append((prop.tau, prop.gamma))
                 step = np.concatenate([np.einsum("bln,lnc->bc", prop.d_tau, blocks),

@@ -145,13 +145,21 @@ def _fit(V: np.ndarray, V1: np.ndarray, w: np.ndarray, y: np.ndarray, dy: np.nda
     return c, dc
 
 
+class TooFewArrivals(ValueError):
+    """Fewer rulings reach the next crease than its series has coefficients."""
+
+    def __init__(self, arrived: int, needed: int) -> None:
+        super().__init__(f"only {arrived} rulings reach the next crease; its series has "
+                         f"{needed} coefficients")
+        self.arrived, self.needed = arrived, needed
+
+
 def propagate(arr: Arrivals, basis: Basis, n_a: int) -> Propagated:
     """``B``'s series from the :class:`Arrivals`: ``gamma`` fitted, then
     ``tau = tau_left - gamma' / 2`` fitted at the same points; exact derivatives."""
     n = arr.u.size
     if n < basis.size:
-        raise ValueError(f"only {n} rulings reach the next crease; the basis has "
-                         f"{basis.size} coefficients")
+        raise TooFewArrivals(n, basis.size)
     V, V1, V2 = basis.matrices(arr.u, derivatives=2)
     # values by the inputs of the node they come from: (n, 5, n), diagonal in the nodes
     eye = np.arange(n)

@@ -457,3 +457,29 @@ def test_a_sweep_over_the_count_of_the_shipped_patterns_is_valid(config, tmp_pat
     assert out.exit_code == 2
     assert "creases.assignment" in out.output and "left out" in out.output
     assert not (tmp_path / "b").exists()
+
+
+# --- bad input found only while solving -------------------------------------------------
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    # a closed crease that turns both ways (it closes: the curvature has 2-fold symmetry)
+    ({"crease": {"kappa_g": "1 + 1.5*cos(2*s)", "s": [0, "2*pi"], "closed": True},
+      "sheet": {"width": 0.05},
+      "creases": {"count": 2, "family": "concentric", "spacing": 0.05}},
+     "crease 0 has inflections (kappa_g = 0 at s = "),
+    # arcs curving the other way, far apart: crease 1's rulings meet before crease 2
+    ({"crease": {"kappa_g": -0.5, "s": [0, 2]}, "sheet": {"width": 0.3},
+      "creases": {"count": 3, "family": "parallel", "spacing": 0.8}},
+     "creases 1 and 2: only "),
+])
+def test_a_pattern_that_cannot_fold_is_refused_in_one_line(spec, message, tmp_path):
+    """Exit 2, one line naming the creases and what to change, nothing written (these
+    were a traceback and exit 1)."""
+    path = tmp_path / "bad.yaml"
+    path.write_text(json.dumps({"name": "bad", "material": {"K": 50, "gamma0": "pi/2"},
+                                **spec}))
+    out = CliRunner().invoke(app, ["solve", str(path), "-o", str(tmp_path / "bad.h5"), "-q"])
+    assert out.exit_code == 2, out.output
+    assert message in out.output and "Traceback" not in out.output
+    assert not (tmp_path / "bad.h5").exists()
