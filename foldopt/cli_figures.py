@@ -158,6 +158,12 @@ def export(
         raise fail(f"{result}: the DXF pattern draws one crease; for several creases write "
                    f"the SVG pattern (--pattern x.svg)")
     hinges = rulings if rulings is not None else ex.HINGE_RULINGS
+    if not res.converged:  # a fabricator may cut from these: say what they show
+        narrower = "narrower sheet" in res.optimizer.message
+        typer.echo(f"warning: {result} did not converge; the files show its last fold"
+                   + (", on a narrower sheet than the spec's (the solve stopped widening "
+                      "it): not the part to cut" if narrower else "")
+                   + f" ({res.optimizer.message.split(';')[0]})", err=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ex.CrossingRulingsWarning)
         try:

@@ -399,3 +399,27 @@ def test_the_mesh_of_every_shipped_config_covers_its_sheet_once(config):
     e2 = mesh.xy[mesh.faces[:, 2]] - mesh.xy[mesh.faces[:, 0]]
     covered = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum()
     assert covered == pytest.approx(area, rel=1e-3)
+
+
+def test_export_of_a_result_that_did_not_converge_warns(tmp_path, figures_app,
+                                                        synthetic_quarter_circle):
+    """A fabricator may cut from the files: an unconverged result's export says so on
+    stderr, and that a widening stopped short means a narrower sheet (the files are
+    still written: they are what the result holds)."""
+    from foldopt.store import write_result
+
+    r = synthetic_quarter_circle
+    message = ("time limit reached: the widening stopped at 0.0893 of the sheet's width; the "
+               "fold written is the start of that solve there, a fold of that narrower sheet")
+    stopped = dataclasses.replace(r, optimizer=dataclasses.replace(
+        r.optimizer, success=False, message=message))
+    path = write_result(stopped, tmp_path / "stopped.h5")
+    res = CliRunner().invoke(figures_app, ["export", str(path), "--pattern",
+                                           str(tmp_path / "p.svg")])
+    assert res.exit_code == 0, res.output
+    assert "did not converge" in res.stderr and "narrower sheet" in res.stderr
+    assert "not the part to cut" in res.stderr
+    assert (tmp_path / "p.svg").exists()
+    res = CliRunner().invoke(figures_app, ["export", str(write_result(
+        r, tmp_path / "ok.h5")), "--pattern", str(tmp_path / "q.svg")])
+    assert "did not converge" not in res.stderr
