@@ -98,7 +98,8 @@ def export(
     dxf: Annotated[
         Path | None,
         typer.Option("--dxf", help="The crease pattern as DXF (mm; layers outline, crease, "
-                     "rulings-left, rulings-right)."),
+                     "rulings-left, rulings-right; one crease: for several, --pattern "
+                     "x.svg)."),
     ] = None,
     fold: Annotated[
         Path | None, typer.Option("--fold", help="Crease pattern as FOLD (.fold).")
