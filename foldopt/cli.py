@@ -175,6 +175,17 @@ def _curve_line(curve) -> str:
             + ("; reversed to turn counterclockwise" if fit["reoriented"] else ""))
 
 
+def _per_crease_text(result) -> str:
+    """``K = 50  gamma0 = 1.5708``, or per crease where the creases of a pattern differ."""
+    def values(name: str, single: float, fmt: str) -> str:
+        per = [getattr(c, name) for c in result.creases] or [single]
+        if len(set(per)) == 1:
+            return f"{name} = {per[0]:{fmt}}"
+        return f"{name} = {', '.join(f'{v:{fmt}}' for v in per)} (creases 0..{len(per) - 1})"
+
+    return f"{values('K', result.K, 'g')}  {values('gamma0', result.gamma0, '.6g')}"
+
+
 def print_summary(result, output: str, console: Console = out) -> None:
     """The rich summary of a result (``solve`` and ``info`` print the same)."""
     from foldopt.result import crossed_rulings, physical_units
@@ -183,7 +194,7 @@ def print_summary(result, output: str, console: Console = out) -> None:
     system = physical_units(result)
     status = "[green]converged[/]" if opt.success else "[bold red]NOT converged[/]"
     console.print(f"[bold]{escape(result.name)}[/]  mode [cyan]{escape(result.mode)}[/]  "
-                  f"K = {result.K:g}  gamma0 = {result.gamma0:.6g}  s in "
+                  f"{_per_crease_text(result)}  s in "
                   + escape(f"[{result.s0:.6g}, {result.s1:.6g}]")
                   + (" (model units)" if system is not None else "")
                   + ("  closed crease" if result.closed else "  open crease"))

@@ -1184,13 +1184,15 @@ def parse_spec(mapping: Mapping, *, default_name: str = "foldopt",
     )
 
 
-def _per_crease(value: Any, key: str, count: int, default: float, read) -> tuple[float, ...]:
-    """A number for every crease, or a list of ``count``."""
+def _per_crease(value: Any, key: str, count: int, default: float, read,
+                per: str = "crease") -> tuple[float, ...]:
+    """A number for every crease (or every gap between neighbouring creases: ``per``),
+    or a list of ``count``."""
     if value is None:
         return (default,) * count
     if isinstance(value, (list, tuple)):
         if len(value) != count:
-            raise SpecError(key, f"needs one value per crease ({count}), got {len(value)}")
+            raise SpecError(key, f"needs one value per {per} ({count}), got {len(value)}")
         return tuple(read(item, f"{key}[{i}]") for i, item in enumerate(value))
     return (read(value, key),) * count
 
@@ -1221,14 +1223,17 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
     if spacing is None:
         raise SpecError("creases.spacing", "required: the distance between neighbouring "
                         "creases, a number or a list of count - 1")
+    gap = "gap between neighbouring creases"
     if units is None:
-        spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0, _number)
+        spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0, _number, gap)
     else:
         metres = units.system.metres_per_unit
         spacings = _per_crease(spacing, "creases.spacing", count - 1, 0.0,
-                               lambda v, k: _length(v, k, metres))
+                               lambda v, k: _length(v, k, metres), gap)
     if any(not d > 0 for d in spacings):
-        raise SpecError("creases.spacing", f"every spacing must be > 0, got {list(spacings)}")
+        given = spacing if isinstance(spacing, (list, tuple)) else [spacing]
+        raise SpecError("creases.spacing", f"every spacing must be > 0, got "
+                        f"{', '.join(str(v) for v in given)}")
     for key, width in (("sheet.width_left", sheet.width_left),
                        ("sheet.width_right", sheet.width_right)):
         values = width(grid)

@@ -483,3 +483,25 @@ def test_a_pattern_that_cannot_fold_is_refused_in_one_line(spec, message, tmp_pa
     assert out.exit_code == 2, out.output
     assert message in out.output and "Traceback" not in out.output
     assert not (tmp_path / "bad.h5").exists()
+
+
+def test_spacing_refusals_say_what_a_spacing_is():
+    """``creases.spacing`` lists one value per gap between neighbouring creases; a zero
+    spacing is named as given."""
+    from foldopt.spec import SpecError
+
+    base = {**PLEAT, "creases": {**PLEAT["creases"]}}
+    with pytest.raises(SpecError, match=r"one value per gap between neighbouring creases \(2\)"):
+        parse_spec({**base, "creases": {**base["creases"], "spacing": [0.3]}})
+    with pytest.raises(SpecError, match=r"every spacing must be > 0, got 0$"):
+        parse_spec({**base, "creases": {**base["creases"], "spacing": 0}})
+
+
+def test_the_summary_names_each_creases_K_where_they_differ(pleat_h5, tmp_path):
+    out = CliRunner().invoke(app, ["info", str(pleat_h5)])
+    assert "K = 20  gamma0 = 1.5708" in out.output
+    spec = {**PLEAT, "creases": {**PLEAT["creases"], "K": [10, 20, 30]}}
+    res = run(parse_spec(spec))
+    path = write_result(res, tmp_path / "k.h5")
+    out = CliRunner().invoke(app, ["info", str(path)])
+    assert "K = 10, 20, 30 (creases 0..2)" in out.output
