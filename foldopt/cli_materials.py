@@ -53,7 +53,11 @@ def materials(
     for name, justify in (("name", "left"), ("thickness", "right"), ("E", "right"),
                           ("nu", "right"), ("crease k (N*m/m)", "right"), ("B (N*m)", "right"),
                           ("B/k", "right"), (f"K, L = {lo:g}-{hi:g} mm", "right")):
-        table.add_column(name, justify=justify)
+        # the name is what a spec types: never cut it; in a narrow terminal the other
+        # columns fold onto a second line rather than lose digits
+        table.add_column(name, justify=justify, overflow="fold", no_wrap=name == "name",
+                         min_width=max((len(m.name) for m, _, _ in rows), default=4)
+                         if name == "name" else None)
     for m, k_lo, k_hi in rows:
         table.add_row(
             m.name,

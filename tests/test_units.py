@@ -414,6 +414,10 @@ def test_materials_command(app):
     for m in materials.table():
         assert m.name in res.output
     assert "inextensible" in res.output
+    # in a terminal of 80 columns the names, which a spec types, are still whole
+    res = CliRunner().invoke(app, ["materials"], env={"COLUMNS": "80"})
+    for m in materials.table():
+        assert m.name in res.output
     data = json.loads(CliRunner().invoke(app, ["materials", "--json"]).output)
     names = {d["name"] for d in data}
     assert {"paper-80gsm", "cardstock-0.3mm", "pet-mylar-0.125mm", "polypropylene-0.25mm",
