@@ -931,3 +931,20 @@ def test_format_2_0_sweep_files_still_read(serial_cold, tmp_path):
     assert data.version == (2, 0) and not set(DEGREE_COLUMNS) & set(data.arrays)
     res = runner.invoke(app, ["plot-sweep", str(old), "--out", str(tmp_path / "fig")])
     assert res.exit_code == 0, res.output
+
+
+def test_summary_csv_writes_whole_number_axes_as_given(tmp_path):
+    """``creases.count=2,3`` is a count: the table says 2 and 3, not 2.0 and 3.0; a
+    number axis given with decimals keeps them."""
+    import csv
+
+    from foldopt.sweep.records import Records
+    from foldopt.sweep.summaries import write_summary_csv
+
+    spec = Path(__file__).resolve().parents[1] / "configs" / "curved_pleat.yaml"
+    plan = sw.plan_sweep(spec, ["creases.count=2,3", "material.gamma0=1.5,2.0"])
+    write_summary_csv(tmp_path / "s.csv", plan, Records(plan))
+    with open(tmp_path / "s.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["creases.count"] for r in rows] == ["2", "2", "3", "3"]
+    assert [r["material.gamma0"] for r in rows] == ["1.5", "2.0", "1.5", "2.0"]

@@ -93,6 +93,11 @@ def _num(x: float) -> str:
     return "" if not math.isfinite(x) else repr(float(x))
 
 
+def _integers(values) -> bool:
+    """An axis of whole numbers as given (``creases.count=2,3``): written as such."""
+    return all(isinstance(v, int) and not isinstance(v, bool) for v in values)
+
+
 def _flag(x: float) -> str:
     """``true`` / ``false`` for 1 / 0, empty for NaN (no estimate)."""
     return "" if not math.isfinite(x) else ("true" if x else "false")
@@ -111,7 +116,8 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
     degree = _COLUMN["degree"]
     errors = [_COLUMN[n] for n in DEGREE_NUMBERS[1:-1]]
     converged = _COLUMN["degree_converged"]
-    columns = [[_num(x) for x in a.numbers] if a.numbers is not None else a.labels
+    columns = [[str(v) for v in a.values] if _integers(a.values) else
+               [_num(x) for x in a.numbers] if a.numbers is not None else a.labels
                for a in plan.axes]
     outcomes = records.outcomes()
     for k, (stem, values) in enumerate(zip(plan.stems(), plan.per_point(columns),
