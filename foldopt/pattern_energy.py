@@ -53,6 +53,47 @@ def propagated_degree(degree: int, nodes: int, closed: bool) -> int:
     return max(degree, min(4 * degree, most))
 
 
+#: The smoothness penalty of a propagated closed crease's fit (:func:`smoothing_penalty`):
+#: the harmonic it halves, as a fraction of the series' degree, and how steeply it cuts
+#: above (the penalty grows like ``n^(2 ORDER)``). ``SMOOTHING_CUTOFF = None``: no penalty
+#: (the plain least-squares fit, as before).
+SMOOTHING_CUTOFF: float | None = 2.0 / 3.0
+SMOOTHING_ORDER = 4
+
+
+def smoothing_penalty(basis: Basis, ratio: float) -> np.ndarray | None:
+    """The penalty per coefficient of a propagated closed crease's fit
+    (:func:`foldopt.strips.propagate`); ``None`` (the plain fit) on open creases.
+
+    Why: propagation across a strip loses derivatives (the next crease's fold angle
+    takes the strip's principal curvature, which takes ``gamma''`` of the crease before,
+    and its torsion ``gamma'`` of that), so a harmonic ``n`` of crease ``k`` arrives at
+    crease ``k + 1`` amplified roughly like ``n^2``. Measured on the converged 4-circle
+    hat (degree 6, ``docs/multi-crease.md``): crease 2's harmonics 16-24 (~2e-3) arrive
+    at crease 3 some 30 times larger, and the outermost crease ripples; the data
+    arriving there ripples itself (it is no artefact of the fit: more fit points change
+    nothing), and a higher degree makes it worse (degree 31: +4 % energy; degree 48: an
+    edge of regression inside the last strip). So the fit is regularised: a Tikhonov
+    penalty ``sum_n P_n c_n^2``, ``P_n = g_n ratio (n / n_c)^(2 ORDER)`` (``g_n = int
+    phi_n^2`` over the crease, ``ratio`` the length of the crease before over this one's,
+    as the fit's weights are that crease's quadrature weights), which damps harmonic
+    ``n`` by about ``1 / (1 + (n / n_c)^(2 ORDER))``: one half at ``n_c = SMOOTHING_CUTOFF
+    * degree`` (16 for the hat's 24), by 2 % at 10, and the low harmonics stay as fitted.
+    The hat's propagated fields are then no longer compatible with the strip before to
+    round-off (the fit's residual), but to the size of the ripple removed.
+
+    Open creases (curved pleats) keep the plain fit: their fields hardly ripple, they
+    solve without it, and their compatibility holds to 1e-6
+    (``tests/test_multi_crease_independent.py``).
+    """
+    if not SMOOTHING_CUTOFF or not isinstance(basis, FourierBasis):
+        return None
+    length = basis.s1 - basis.s0
+    n = np.concatenate([[0], np.repeat(np.arange(1, basis.modes + 1), 2)])
+    gram = np.where(n == 0, length, length / 2)
+    return gram * ratio * (n / (SMOOTHING_CUTOFF * basis.degree)) ** (2 * SMOOTHING_ORDER)
+
+
 @dataclass(frozen=True)
 class PatternEvaluation:
     """One point of crease 0's coefficient space: every crease's evaluation, its
@@ -139,6 +180,11 @@ class PatternModel:
                 s, w = gauss_legendre(crease.s0, crease.s1, count)
             pts = mdl.discretisation.points(np.ones(count, dtype=int), s, w, exact=True)
             self._carriers.append((pts, w, mdl.basis.local_jacobian_blocks(pts.vander)))
+        #: per crease after the first, the smoothness penalty of its fit
+        self._penalties = [
+            smoothing_penalty(self.models[k].basis,
+                              pattern.creases[k - 1].length / pattern.creases[k].length)
+            for k in range(1, m)]
 
     def evaluate(self, tau_coeffs: np.ndarray, gamma_coeffs: np.ndarray, *,
                  gradient: bool = False) -> PatternEvaluation:
@@ -171,7 +217,7 @@ class PatternModel:
                     right = model._kernel(pts, local, True)
                 nxt = self.models[k + 1]
                 arr = arrivals(right, w, self.pattern.links[k], self.pattern.creases[k + 1])
-                prop = propagate(arr, nxt.basis, pts.size)
+                prop = propagate(arr, nxt.basis, pts.size, self._penalties[k])
                 props.append(prop)
                 coeffs.append((prop.tau, prop.gamma))
                 step = np.concatenate([np.einsum("bln,lnc->bc", prop.d_tau, blocks),

@@ -19,9 +19,11 @@ arrives (``u_j`` on ``B``, at distance ``v_j``), the strip fixes ``B``'s fold:
   kappa_ns cot(beta_L)`` [eq. 3].
 
 This is the *propagation* formulation: ``B``'s series are fitted (weighted
-least squares) to ``gamma_B`` and to ``tau_B = tau_L - gamma_B' / 2`` at the
-points where ``A``'s rulings arrive; where none arrive (near the ends of open
-creases) the series continue smoothly. Every step is differentiated exactly
+least squares, with a smoothness penalty on the high harmonics,
+:func:`foldopt.pattern_energy.smoothing_penalty`) to ``gamma_B`` and to
+``tau_B = tau_L - gamma_B' / 2`` at the points where ``A``'s rulings arrive;
+where none arrive (near the ends of open creases) the series continue smoothly.
+Every step is differentiated exactly
 (:func:`propagate` returns ``d (B's coefficients) / d (A's local inputs)``).
 """
 
@@ -124,15 +126,20 @@ class Propagated:
 
 
 def _fit(V: np.ndarray, V1: np.ndarray, w: np.ndarray, y: np.ndarray, dy: np.ndarray,
-         du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted least squares ``c = argmin sum w (V c - y)^2`` at moving points, and
-    ``dc``: ``(size, 5, n)`` from ``dy`` ``(n, 5, n)`` (value j by input l at node k)
-    and ``du`` ``(5, n)`` (point k by its own inputs)::
+         du: np.ndarray, penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted, penalised least squares ``c = argmin sum w (V c - y)^2 + sum P c^2`` at
+    moving points (``P = penalty``, per coefficient, constant), and ``dc``: ``(size, 5,
+    n)`` from ``dy`` ``(n, 5, n)`` (value j by input l at node k) and ``du`` ``(5, n)``
+    (point k by its own inputs). The normal equations ``(V^T W V + P) c = V^T W y``,
+    differentiated (``P`` does not move)::
 
-        dc = G V^T W (dy - dV c) + G dV^T W r,   G = (V^T W V)^-1,  r = y - V c
+        dc = G V^T W (dy - dV c) + G dV^T W r,   G = (V^T W V + P)^-1,  r = y - V c
     """
     VW = V.T * w
-    G = np.linalg.inv(VW @ V)
+    normal = VW @ V
+    if penalty is not None:
+        normal = normal + np.diag(penalty)
+    G = np.linalg.inv(normal)
     c = G @ (VW @ y)
     r = y - V @ c
     slope = V1 @ c  # d(V c)/du at each point
@@ -145,9 +152,12 @@ def _fit(V: np.ndarray, V1: np.ndarray, w: np.ndarray, y: np.ndarray, dy: np.nda
     return c, dc
 
 
-def propagate(arr: Arrivals, basis: Basis, n_a: int) -> Propagated:
+def propagate(arr: Arrivals, basis: Basis, n_a: int,
+              penalty: np.ndarray | None = None) -> Propagated:
     """``B``'s series from the :class:`Arrivals`: ``gamma`` fitted, then
-    ``tau = tau_left - gamma' / 2`` fitted at the same points; exact derivatives."""
+    ``tau = tau_left - gamma' / 2`` fitted at the same points, each with the smoothness
+    ``penalty`` per coefficient (:func:`foldopt.pattern_energy.smoothing_penalty`; none:
+    plain least squares); exact derivatives."""
     n = arr.u.size
     if n < basis.size:
         raise ValueError(f"only {n} rulings reach the next crease; the basis has "
@@ -161,14 +171,15 @@ def propagate(arr: Arrivals, basis: Basis, n_a: int) -> Propagated:
         out[eye, :, eye] = d.T
         return out
 
-    c_gamma, dc_gamma = _fit(V, V1, arr.weight, arr.gamma, diagonal(arr.d_gamma), arr.du)
+    c_gamma, dc_gamma = _fit(V, V1, arr.weight, arr.gamma, diagonal(arr.d_gamma), arr.du,
+                             penalty)
     gamma_prime = V1 @ c_gamma
     # d gamma'(u_j) = V2_j c du_j + V1_j dc
     d_gamma_prime = np.einsum("js,slk->jlk", V1, dc_gamma)
     d_gamma_prime[eye, :, eye] += ((V2 @ c_gamma) * arr.du).T
     tau = arr.tau_left - 0.5 * gamma_prime
     d_tau = diagonal(arr.d_tau_left) - 0.5 * d_gamma_prime
-    c_tau, dc_tau = _fit(V, V1, arr.weight, tau, d_tau, arr.du)
+    c_tau, dc_tau = _fit(V, V1, arr.weight, tau, d_tau, arr.du, penalty)
     # back to all of A's right nodes (the unreached contribute nothing)
     full = np.zeros((basis.size, 5, n_a))
     d_tau_full, d_gamma_full = full.copy(), full
