@@ -33,11 +33,10 @@ from foldopt.spec import parse_spec
 
 def _hat(count: int) -> dict:
     """configs/bauhaus_hat.yaml with ``count`` circles and a cheap basis (degree 4, 24
-    nodes: the 4-circle hat's start is infeasible on the whole pattern; about 20 s).
-    At this resolution the outer creases' 3-D curves do not quite close (the mesh's
-    edges across the seam of the outermost circle stretch by ~1 %) and the strips meet
-    at the circles' fold angles to 1.3e-3 rad only, so the isometry and continuity of a
-    grown fold are checked on the pleat."""
+    nodes; about 10 s for 4 circles). At this resolution the outer creases' 3-D curves
+    do not quite close (the mesh's edges across the seam of the outermost circle
+    stretch by ~1 %) and the strips meet at the circles' fold angles to ~1e-3 rad only,
+    so the isometry and continuity of a grown fold are checked on the pleat."""
     return {
         "name": f"hat{count}",
         "crease": {"kappa_g": 1, "s": [0, "2*pi"], "closed": True},
@@ -81,18 +80,24 @@ def pleats():
 
 
 @pytest.fixture(scope="module")
-def hat4():
-    return run(parse_spec(_hat(4)))
+def hats4():
+    """The 4-circle hat solved at once, and grown from its first two circles."""
+    with pytest.MonkeyPatch.context() as mp:
+        return run(parse_spec(_hat(4))), _grown(_hat(4), mp)
 
 
-def test_a_hat_of_four_circles_is_grown_to_a_fold(hat4):
-    """Its start is infeasible on the whole pattern: grown, converged, every circle
-    folded the way it is assigned, and no rulings crossing on the output grid."""
-    assert hat4.converged, hat4.optimizer.message
-    assert "adding the creases one at a time" in hat4.optimizer.message
-    signs = [np.sign(c.solution.fields.gamma).mean() for c in hat4.creases]
+def test_a_hat_grown_circle_by_circle_reaches_the_fold_solved_at_once(hats4):
+    """Converged, every circle folded the way it is assigned, no rulings crossing on the
+    output grid, and the fold solved at once (energy to 1e-6, fold angles to 1e-4)."""
+    direct, grown = hats4
+    assert grown.converged, grown.optimizer.message
+    assert "adding the creases one at a time" in grown.optimizer.message
+    signs = [np.sign(c.solution.fields.gamma).mean() for c in grown.creases]
     assert signs == [1.0, -1.0, 1.0, -1.0]
-    assert crossed_rulings(hat4) == []
+    assert crossed_rulings(grown) == []
+    assert grown.energy.total == pytest.approx(direct.energy.total, rel=1e-6)
+    for a, b in zip(grown.creases, direct.creases, strict=True):
+        np.testing.assert_allclose(a.solution.fields.gamma, b.solution.fields.gamma, atol=1e-4)
 
 
 def test_growing_a_pattern_reaches_the_fold_solved_at_once(pleats):
