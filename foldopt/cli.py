@@ -197,8 +197,7 @@ def print_summary(result, output: str, console: Console = out) -> None:
         for warning in system.warnings():
             err.print(f"[yellow]warning:[/] {escape(warning)}", soft_wrap=True)
     console.print(f"reduction vs planar-uniform: [bold]{100 * result.reduction:.2f} %[/]"
-                  + (" (a folded closed crease cannot be planar: the planar-uniform fold "
-                     "does not close, and is a reference only)" if result.closed else ""))
+                  + (f" ({result.reduction_note})" if result.reduction_note else ""))
     console.print(_shape_line(result, system))
     if result.creases:
         console.print(crease_table(result))

@@ -52,6 +52,21 @@ from foldopt.result import (
 
 #: Mountain and valley colours (the usual origami ones: red mountain, blue valley).
 MV_COLORS = {"M": "#d00000", "V": "#0050d0"}
+#: What ``M`` and ``V`` stand for (legends).
+MV_WORDS = {"M": "mountain", "V": "valley"}
+#: Colours of the strips between two creases, inside to outside (a qualitative palette,
+#: Okabe-Ito without black; the figures and the report pages share it).
+STRIP_COLORS = ("#56B4E9", "#E69F00", "#009E73", "#CC79A7", "#F0E442", "#0072B2", "#D55E00")
+#: A band (a strip one crease and the sheet's edge bound): its faces and its rulings.
+BAND_COLOR = "#bdbdbd"
+BAND_RULING_COLOR = "#7f7f7f"
+
+
+def strip_color(index: int, kind: str) -> str:
+    """The colour of strip ``index`` (:class:`foldopt.result.Strip`) of ``kind``
+    ``"band"`` or ``"between"``: a band grey, strip ``k`` between two creases
+    ``STRIP_COLORS[k - 1]`` (in turn)."""
+    return BAND_COLOR if kind == "band" else STRIP_COLORS[(index - 1) % len(STRIP_COLORS)]
 
 
 def build_pattern_mesh(result: Result, *, rulings: int | None = None, segments: int = 8,

@@ -15,7 +15,14 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from foldopt.export_pattern import MV_COLORS, build_pattern_mesh, pattern_outline
+from foldopt.export_pattern import (
+    BAND_RULING_COLOR,
+    MV_COLORS,
+    MV_WORDS,
+    build_pattern_mesh,
+    pattern_outline,
+    strip_color,
+)
 from foldopt.plots import (
     MAX_RULINGS,
     _camera,
@@ -28,15 +35,9 @@ from foldopt.plots import (
 )
 from foldopt.result import Result, pattern_creases, strips
 
-#: Colours of the strips, inside to outside (the bands grey).
-STRIP_COLORS = ("#56B4E9", "#E69F00", "#009E73", "#CC79A7", "#F0E442", "#0072B2", "#D55E00")
-BAND_COLOR = "#bdbdbd"
-MV_WORDS = {"M": "mountain", "V": "valley"}
-
 
 def _strip_color(strip) -> str:
-    return BAND_COLOR if strip.kind == "band" else STRIP_COLORS[(strip.index - 1)
-                                                                % len(STRIP_COLORS)]
+    return strip_color(strip.index, strip.kind)
 
 
 def _mv_handles() -> list[Line2D]:
@@ -58,7 +59,7 @@ def pattern_figure(result: Result) -> Figure:
         n = len(f.s)
         sel = np.unique(np.round(np.linspace(0, n - 1, min(n, 2 * MAX_RULINGS))).astype(int))
         r = st.rulings
-        color = "#7f7f7f" if st.kind == "band" else _strip_color(st)
+        color = BAND_RULING_COLOR if st.kind == "band" else _strip_color(st)
         for i in sel:
             if r.v_exit[i] > 0:
                 ax.plot([f.crease_xy[i, 0], r.exit_xy[i, 0]],

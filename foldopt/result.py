@@ -513,6 +513,16 @@ class Result:
         return float(1.0 - self.energy.total / base) if base != 0 else 0.0
 
     @property
+    def reduction_note(self) -> str:
+        """What the reduction means where it needs saying (empty otherwise): a closed
+        crease's planar-uniform fold does not close, so it is a reference only (the CLI
+        and the report page print this)."""
+        if not self.closed:
+            return ""
+        return ("a folded closed crease cannot be planar: the planar-uniform fold does not "
+                "close, and is a reference only")
+
+    @property
     def converged(self) -> bool:
         return bool(self.optimizer.success)
 

@@ -154,7 +154,9 @@ def test_pattern_scene_has_every_strip_and_crease_and_covers_the_sheet(small_ple
     r = read_result(small_pleat_h5)
     scene = sc.scene_from_result(r, rows=50)
     assert [s.label for s in scene.surfaces] == [f"strip {k}" for k in range(4)]
-    assert [c.label for c in scene.creases] == ["crease 0 (M)", "crease 1 (V)", "crease 2 (M)"]
+    assert [c.label for c in scene.creases] == ["crease 0 (mountain)", "crease 1 (valley)",
+                                                "crease 2 (mountain)"]
+    assert [c.assignment for c in scene.creases] == [c.assignment for c in r.creases]
     assert [len(c.families) for c in scene.creases] == [2, 1, 1]
     for surface, st in zip(scene.surfaces, strips(r), strict=True):
         f = r.creases[st.crease].solution.fields
@@ -184,8 +186,8 @@ def test_pattern_page_has_a_table_and_fields_per_crease(small_pleat_h5, tmp_path
     assert "3 creases (M V M)" in html
     data = json.loads(re.search(r'<script type="application/json" id="foldopt-data">(.*?)'
                                 r"</script>", html, re.S).group(1))
-    assert [link["label"] for link in data["links"]] == ["crease 0 (M)", "crease 1 (V)",
-                                                         "crease 2 (M)"]
+    assert [link["label"] for link in data["links"]] == [
+        "crease 0 (mountain)", "crease 1 (valley)", "crease 2 (mountain)"]
 
 
 def test_color_range_is_robust_and_one_sided_when_it_can_be():
@@ -485,3 +487,86 @@ def test_surface_grids_keep_plotlys_hover_lookup():
                            (sweep_page.POINT_ROWS, sweep_page.POINT_SEGMENTS)):
         ratio = max(rows, segments + 1) / min(rows, segments + 1)
         assert ratio <= fg.MAX_GRID_RATIO
+
+
+# --- colours as the PNG figures draw them, the reduction's caveat, the spec box ---
+
+
+def test_pattern_page_colours_creases_by_mountain_valley_and_strips_apart(small_pleat_h5):
+    """Several creases: each crease red (mountain) or blue (valley) in the 3-D view and
+    the pattern, as ``foldopt plot`` draws them (``MV_COLORS``), its legend naming which;
+    the rulings of the strips between creases one distinct colour each
+    (``strip_color``, the palette of the PNG pattern), the bands grey."""
+    from foldopt.export_pattern import BAND_RULING_COLOR, MV_COLORS, MV_WORDS, strip_color
+    from foldopt.store import read_result
+
+    r = read_result(small_pleat_h5)
+    scene = sc.scene_from_result(r)
+    ranges = {key: sc.color_range(key, [scene]) for key in sc.COLOR_FIELDS}
+    for fig in (fg.folded_figure(scene, None, ranges), fg.pattern_figure(scene)):
+        creases = [t for t in fig["data"] if (t.get("meta") or {}).get("role") == "link"]
+        assert [t["line"]["color"] for t in creases] == [MV_COLORS[c.assignment]
+                                                         for c in r.creases]
+        assert [t["name"] for t in creases] == [f"crease {c.index} ({MV_WORDS[c.assignment]})"
+                                                for c in r.creases]
+    assert {MV_COLORS[c.assignment] for c in r.creases} == {"#d00000", "#0050d0"}
+    rulings = {t["name"]: t["line"]["color"] for t in fg.pattern_figure(scene)["data"]
+               if t["name"].endswith(" rulings")}
+    between = [rulings[f"strip {k} rulings"] for k in range(1, len(r.creases))]
+    assert len(set(between)) == len(between) == 2
+    assert between == [strip_color(k, "between") for k in range(1, len(r.creases))]
+    assert rulings["strip 0 rulings"] == rulings[f"strip {len(r.creases)} rulings"] \
+        == BAND_RULING_COLOR
+    assert BAND_RULING_COLOR not in between and not set(between) & set(MV_COLORS.values())
+
+
+def test_strip_palette_is_the_png_pattern_figures():
+    """One place picks the strip colours: the PNG pattern figure uses the same."""
+    from foldopt import plots_pattern
+    from foldopt.export_pattern import STRIP_COLORS, strip_color
+    from foldopt.result import Strip
+
+    assert len(set(STRIP_COLORS)) == len(STRIP_COLORS)
+    for k in range(1, 9):
+        st = Strip(k, k - 1, "right", (k - 1, k), None)
+        assert plots_pattern._strip_color(st) == strip_color(k, "between")
+    assert strip_color(1, "between") != strip_color(2, "between")
+
+
+def test_one_crease_page_draws_its_crease_black_and_rulings_by_side(real_small_result):
+    """A single crease as ``foldopt plot`` draws it: the crease black (its legend says
+    mountain or valley as seen from +z), the rulings blue left, orange right."""
+    from foldopt.result import pattern_creases
+
+    scene = sc.scene_from_result(real_small_result)
+    (crease,) = [t for t in fg.pattern_figure(scene)["data"]
+                 if (t.get("meta") or {}).get("role") == "link"]
+    assert crease["line"]["color"] == fg.CREASE_COLOR
+    word = {"M": "mountain", "V": "valley"}[pattern_creases(real_small_result)[0].assignment]
+    assert crease["name"] == f"crease ({word} seen from +z)"
+    rulings = {t["name"]: t["line"]["color"] for t in fg.pattern_figure(scene)["data"]
+               if t["name"].endswith(" rulings")}
+    assert rulings == {"left rulings": fg.SIDE_COLORS[0], "right rulings": fg.SIDE_COLORS[1]}
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_header_explains_the_reduction_of_a_closed_crease(real_small_result, closed):
+    """A closed crease's reduction (often far below 0) is explained on the page, as the
+    CLI explains it; an open crease's needs no note."""
+    import dataclasses
+
+    from foldopt.report.result_page import energy_table, header_html
+
+    r = dataclasses.replace(real_small_result, closed=closed)
+    html = header_html(r, Path("x.h5")) + energy_table(r)
+    assert ("the planar-uniform fold does not close, and is a reference only" in html) == closed
+    assert ('class="note"' in html) == closed and ("title=" in html) == closed
+
+
+def test_spec_box_wraps_long_lines():
+    """The spec box wraps long YAML lines (lists of floats) instead of cutting them off."""
+    from foldopt.report.page import render
+
+    html = render("t", "", "<pre>x</pre>", {}, plotly_src="plotly.min.js")
+    rule = re.search(r"(?m)^pre \{([^}]*)\}", html).group(1)
+    assert "white-space: pre-wrap" in rule and "overflow-wrap: anywhere" in rule

@@ -312,7 +312,7 @@ def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_pa
     result = read_result(small_pleat_h5)
     names = [t["name"] for t in page.evaluate(
         "document.getElementById('folded').data.map(t => ({name: t.name}))")]
-    assert {"crease 0 (M)", "crease 1 (V)", "crease 2 (M)"} <= set(names)
+    assert {"crease 0 (mountain)", "crease 1 (valley)", "crease 2 (mountain)"} <= set(names)
     assert names.count("rulings") == 4  # every strip's rulings, drawn ...
     assert page.evaluate("document.getElementById('folded').data.filter(t => t.name === "
                          "'rulings' && t.showlegend !== false).length") == 1  # ... named once

@@ -153,7 +153,8 @@ def test_one_crease_page_names_the_unit_on_every_axis(pp_page):
     assert menu["ruling energy e_R(s)"] == "ruling energy e_R(s) (µJ/mm)"
     assert menu["Υ = 1 - v/v0"] == "Υ = 1 - v/v0"  # a ratio: no unit
     crease = next(t for t in traces if (t.get("meta") or {}).get("role") == "link")
-    assert crease["hovertemplate"].startswith("crease, s = %{text} mm")
+    assert re.match(r"crease \((valley|mountain) seen from \+z\), s = %\{text\} mm",
+                    crease["hovertemplate"])
     _, layout = _figure(html, "pattern")
     assert _title(layout["xaxis"]) == "x (flat, mm)" and _title(layout["yaxis"]) == "y (flat, mm)"
     traces, layout = _figure(html, "fields")
@@ -161,6 +162,14 @@ def test_one_crease_page_names_the_unit_on_every_axis(pp_page):
     assert titles[0].endswith("(1/mm)") and "(rad)" in titles[1] and "(rad)" in titles[2]
     assert "mm" in titles[3] and titles[4].endswith("(µJ/mm)")
     assert "mm" in _title(layout["xaxis"])
+    # the hover box names the units too: its title (s) and every row's value
+    assert layout["xaxis"]["unifiedhovertitle"]["text"] == "s = %{x:.4g} mm"
+    hover = {t.get("yaxis"): t["hovertemplate"] for t in traces if t["name"] == "left"}
+    assert hover["y5"].endswith(" µJ/mm<extra></extra>")
+    tau = next(t for t in traces if t.get("yaxis") == "y" and t["name"] == "solution")
+    assert tau["hovertemplate"].endswith(" 1/mm<extra></extra>")
+    v0 = next(t for t in traces if t.get("yaxis") == "y4" and t["name"] == "left")
+    assert all(x.endswith(" mm") or x.startswith("∞") for x in v0["text"])
     e_r = [t for t in traces if t.get("yaxis") == "y5"]
     model = in_physical_units(read_result(pp_page[0]))
     np.testing.assert_allclose(typed(e_r[0]["y"]), model.solution.left.ruling_energy * 1e6,

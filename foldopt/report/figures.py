@@ -18,12 +18,14 @@ from plotly.colors import get_colorscale
 
 from foldopt.conventions import SIDES
 from foldopt.export import ruling_indices
+from foldopt.export_pattern import BAND_RULING_COLOR, MV_COLORS, strip_color
 from foldopt.report.labels import DENSITY, LENGTH, MODEL, PER_LENGTH, PageUnits
-from foldopt.report.scene import COLOR_FIELDS, FlatPiece, RuledSurface, Scene
+from foldopt.report.scene import COLOR_FIELDS, Crease, FlatPiece, RuledSurface, RulingFamily, Scene
 from foldopt.result import Configuration, Result
 
 #: Side colours (the same as the PNG figures of foldopt.plots).
 SIDE_COLORS = ("#0072B2", "#E69F00")
+#: The solution's curves along a crease (the creases themselves: :func:`crease_color`).
 CREASE_COLOR = "#000000"
 RULING_COLOR = "#2b2b2b"
 BASELINE_COLOR = "#8c8c8c"
@@ -127,6 +129,23 @@ def _hover_text(item: RuledSurface | FlatPiece, field: str, units: PageUnits = M
     return f"{where}<br>{title} = %{{surfacecolor:.4g}}<extra></extra>"
 
 
+def crease_color(crease: Crease, several: bool) -> str:
+    """A crease's colour in both views, as in ``foldopt plot``'s figures: of several
+    creases red mountain, blue valley (``foldopt.export_pattern.MV_COLORS``); a single
+    crease black (mountain or valley only as seen from one face, and its left side's
+    rulings are blue)."""
+    return MV_COLORS[crease.assignment] if several else CREASE_COLOR
+
+
+def ruling_color(fam: RulingFamily, several: bool) -> str:
+    """The colour of a ruling family in the flat pattern: by side for a single crease
+    (as ``foldopt plot``'s pattern of one crease), by strip for several (as its pattern
+    of several: ``foldopt.export_pattern.strip_color``, the bands grey)."""
+    if not several:
+        return SIDE_COLORS[fam.side % len(SIDE_COLORS)]
+    return BAND_RULING_COLOR if fam.kind == "band" else strip_color(fam.strip, fam.kind)
+
+
 def colored_items(scene: Scene) -> list[RuledSurface | FlatPiece]:
     """The pieces a colour field paints, in trace order."""
     return [*scene.surfaces, *scene.pieces]
@@ -178,6 +197,7 @@ def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = T
     """The drawn rulings of every family and every crease (hover on the crease links)."""
     traces: list = []
     s_unit = units.after(LENGTH)
+    several = len(scene.creases) > 1
     for c, crease in enumerate(scene.creases):
         n = len(crease.s)
         index = ruling_indices(n, rulings)
@@ -191,7 +211,7 @@ def line_traces_3d(scene: Scene, *, rulings: int = DRAWN_RULINGS, link: bool = T
             ))
         traces.append(go.Scatter3d(
             x=crease.xyz[:, 0], y=crease.xyz[:, 1], z=crease.xyz[:, 2], mode="lines",
-            line=dict(color=CREASE_COLOR, width=9), name=crease.label,
+            line=dict(color=crease_color(crease, several), width=9), name=crease.label,
             customdata=np.arange(n), meta={"role": "link", "crease": c} if link else None,
             hovertemplate=f"{crease.label}, s = %{{text}}{s_unit}<extra></extra>",
             text=[f"{s:.4g}" for s in crease.s],
@@ -334,6 +354,7 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS,
     """The flat sheet: planar pieces shaded, rulings by side, outline, creases, markers."""
     traces: list = []
     s_unit = units.after(LENGTH)
+    several = len(scene.creases) > 1
     for k, piece in enumerate(scene.pieces):
         poly = np.concatenate([piece.xy, piece.xy[:1]])
         traces.append(go.Scatter(
@@ -347,7 +368,7 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS,
             x, y = _segments(fam.a_xy, fam.b_xy, index)
             traces.append(go.Scatter(
                 x=x, y=y, mode="lines", name=f"{fam.label} rulings", hoverinfo="skip",
-                line=dict(color=SIDE_COLORS[fam.side % len(SIDE_COLORS)], width=1.2),
+                line=dict(color=ruling_color(fam, several), width=1.2),
             ))
         del c
     for k, outline in enumerate(scene.outlines_xy):
@@ -360,7 +381,7 @@ def pattern_traces(scene: Scene, *, rulings: int = DRAWN_RULINGS,
         n = len(crease.s)
         traces.append(go.Scatter(
             x=crease.xy[:, 0], y=crease.xy[:, 1], mode="lines",
-            line=dict(color=CREASE_COLOR, width=3.5), name=crease.label,
+            line=dict(color=crease_color(crease, several), width=3.5), name=crease.label,
             customdata=np.arange(n), meta={"role": "link", "crease": c},
             text=[f"{s:.4g}" for s in crease.s],
             hovertemplate=f"s = %{{text}}{s_unit}<extra></extra>",
@@ -404,8 +425,10 @@ def v0_clip(configs: Sequence[Configuration]) -> float:
     return 5.0 * lin
 
 
-def _v0_text(inv_v0: np.ndarray) -> list[str]:
-    return ["∞ (cylinder)" if x == 0 else f"{1.0 / x:.4g}" for x in inv_v0]
+def _v0_text(inv_v0: np.ndarray, unit: str = "") -> list[str]:
+    """``v0`` as a hover shows it, with ``unit`` (``" mm"``; "∞ (cylinder)" where the
+    rulings are parallel)."""
+    return ["∞ (cylinder)" if x == 0 else f"{1.0 / x:.4g}{unit}" for x in inv_v0]
 
 
 def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
@@ -428,6 +451,9 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
     link = {"role": "link", "crease": crease}
 
     symbols = {1: "τ", 2: "γ", 3: "β", 4: "v0", 5: "e_R"}
+    # The unit after a hovered value (rows 2 and 3: their text names rad and degrees;
+    # row 4's text its unit).
+    after = {1: units.after(PER_LENGTH), 2: "", 3: "", 4: "", 5: units.after(DENSITY)}
 
     def line(row, y, name, color, *, dash=None, width=2.2, text=None, fmt=".4g", group=None,
              legend=True, linked=True):
@@ -437,7 +463,7 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
             customdata=idx if linked else None, meta=link if linked else None,
             text=text, legendgroup=group or name, showlegend=legend,
             hovertemplate=(f"{what}: %{{text}}" if text is not None else
-                           f"{what}: %{{y:{fmt}}}") + "<extra></extra>",
+                           f"{what}: %{{y:{fmt}}}") + after[row] + "<extra></extra>",
             xaxis="x", yaxis="y" if row == 1 else f"y{row}",
         ))
 
@@ -459,7 +485,7 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
         # Beyond the clip the edge of regression is far away (nearly cylindrical):
         # a gap, not a wall at the clip.
         line(4, np.where(np.abs(v0) <= clip, v0, np.nan), f"{name}", color, group=name,
-             legend=False, text=_v0_text(side.inv_v0))
+             legend=False, text=_v0_text(side.inv_v0, units.after(LENGTH)))
         line(5, units.shown(DENSITY, side.ruling_energy), f"{name}", color, group=name,
              legend=False)
     # One x axis, the rows stacked as y axes on it: hovering one row shows every row
@@ -477,6 +503,7 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
                               + (f", {units.length})" if units.physical else ")")),
                    anchor="y" + str(count),
                    hoverformat=".4g",
+                   unifiedhovertitle=dict(text="s = %{x:.4g}" + units.after(LENGTH)),
                    showspikes=True, spikemode="across", spikesnap="data", spikethickness=1,
                    spikecolor="#888", spikedash="solid"),
         height=height, margin=dict(l=70, r=20, t=30, b=50), font=FONT,

@@ -132,15 +132,31 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
         ("smallest Υ at the exits", f"{opt.constraint_margin:.4g}"),
     ]
     material = _material_text(result, units)
-    cards_html = "".join(f'<div class="card"><div class="k">{esc(k)}</div>'
-                         f'<div class="v">{esc(v)}</div></div>' for k, v in cards)
+    note = _reduction_note(result)
+    tips = {"reduction": note}  # a card with a caveat: a tooltip, and the note below
+
+    def card(k: str, v: str) -> str:
+        tip = tips.get(k, "")
+        title, mark = (f' title="{esc(tip)}"', " *") if tip else ("", "")
+        return (f'<div class="card"{title}><div class="k">{esc(k)}{mark}</div>'
+                f'<div class="v">{esc(v)}</div></div>')
+
+    cards_html = "".join(card(k, v) for k, v in cards)
     material_html = "".join(f"<br>{esc(line)}" for line in material or ())
+    note_html = f'<p class="note">* {esc(note)}</p>' if note else ""
     return (
         f"<h1>{esc(result.name)}</h1>"
         f'<div class="sub">{chip} mode <b>{esc(result.mode)}</b> · '
         f"{esc(_crease_text(result, units))} · {esc(source.name)}{material_html}</div>"
-        f'<div class="cards">{cards_html}</div>'
+        f'<div class="cards">{cards_html}</div>{note_html}'
     )
+
+
+def _reduction_note(result: Result) -> str:
+    """The reduction's caveat (:attr:`foldopt.result.Result.reduction_note`) as a
+    sentence on its own, or empty."""
+    note = result.reduction_note
+    return f"Reduction against the planar-uniform fold: {note}." if note else ""
 
 
 def crease_table(result: Result, units: PageUnits = MODEL) -> str:
@@ -175,7 +191,9 @@ def energy_table(result: Result, units: PageUnits = MODEL) -> str:
     return (f'<table><tr><th>energy</th><th class="num">solution{unit}</th>'
             f'<th class="num">planar-uniform{unit}</th></tr>{rows}</table>'
             f"<p>Reduction against the planar-uniform fold: <b>{100 * result.reduction:.2f} %</b>"
-            " (Badger 2019 eq. 21).</p>")
+            " (Badger 2019 eq. 21)."
+            + (f" {esc(result.reduction_note[0].upper() + result.reduction_note[1:])}."
+               if result.reduction_note else "") + "</p>")
 
 
 def optimizer_table(result: Result) -> str:
@@ -230,9 +248,15 @@ def files_html(source: Path, page: Path) -> str:
 
 
 def _pattern_hint(result: Result) -> str:
+    mv = ('<b style="color:{M}">red: mountain</b>, <b style="color:{V}">blue: valley</b>'
+          .format(**fg.MV_COLORS))
     if result.creases:
-        return "the creases (black, numbered in the legend), the rulings of every strip"
-    return "crease (black), rulings of each side"
+        return (f"the creases ({mv}, numbered in the legend), the rulings of every strip "
+                "(a colour each; the bands by the sheet's edge grey)")
+    word = {"M": "a mountain", "V": "a valley"}[pattern_creases(result)[0].assignment]
+    return (f"the crease (black; {word} seen from +z), the rulings of each side "
+            f'(<span style="color:{fg.SIDE_COLORS[0]}">left</span>, '
+            f'<span style="color:{fg.SIDE_COLORS[1]}">right</span>)')
 
 
 def _creases_html(result: Result, units: PageUnits) -> str:

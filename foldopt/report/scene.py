@@ -30,6 +30,7 @@ import numpy as np
 
 from foldopt.conventions import SIDES
 from foldopt.export import build_mesh, ruling_indices, sheet_loops
+from foldopt.export_pattern import MV_WORDS
 from foldopt.report.labels import DENSITY, MODEL, PageUnits
 from foldopt.result import Configuration, Result, pattern_creases, strips
 
@@ -82,10 +83,14 @@ class FlatPiece:
 
 @dataclass(frozen=True)
 class RulingFamily:
-    """The rulings of one side of a crease at every grid point: segments ``a -> b``."""
+    """The rulings of one side of a crease at every grid point: segments ``a -> b``;
+    they span strip ``strip`` of the sheet, of ``kind`` ``"band"`` or ``"between"``
+    (:class:`foldopt.result.Strip`; a single crease: two bands, its sides)."""
 
     label: str
     side: int
+    strip: int
+    kind: str
     a_xyz: np.ndarray
     b_xyz: np.ndarray
     a_xy: np.ndarray
@@ -94,9 +99,12 @@ class RulingFamily:
 
 @dataclass(frozen=True)
 class Crease:
-    """A crease polyline on its grid ``s``, folded and flat, with its ruling families."""
+    """A crease polyline on its grid ``s``, folded and flat, with its ruling families;
+    ``assignment`` ``"M"`` (mountain) or ``"V"`` (valley)
+    (:func:`foldopt.result.pattern_creases`)."""
 
     label: str
+    assignment: str
     s: np.ndarray
     xyz: np.ndarray
     xy: np.ndarray
@@ -192,14 +200,16 @@ def scene_from_result(result: Result, which: str = "solution", *,
             values=surface_values(config, st.side, index, t, units),
         ))
         families[st.crease].append(RulingFamily(
-            label=label, side=k,
+            label=label, side=k, strip=st.index, kind=st.kind,
             a_xyz=f.crease_xyz, b_xyz=f.crease_xyz + side.v_exit[:, None] * side.ruling_xyz,
             a_xy=f.crease_xy, b_xy=f.crease_xy + side.v_exit[:, None] * side.ruling_xy,
         ))
     creases = []
     for c, fam in zip(cs, families, strict=True):
         f = getattr(c, which).fields
-        creases.append(Crease(label="crease" if single else f"crease {c.index} ({c.assignment})",
+        word = MV_WORDS[c.assignment]
+        creases.append(Crease(label=f"crease ({word} seen from +z)" if single
+                              else f"crease {c.index} ({word})", assignment=c.assignment,
                               s=f.s, xyz=f.crease_xyz, xy=f.crease_xy, families=tuple(fam)))
     if single:
         outlines = sheet_loops(getattr(result, which), closed=result.closed)
