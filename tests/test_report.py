@@ -570,3 +570,8 @@ def test_spec_box_wraps_long_lines():
     html = render("t", "", "<pre>x</pre>", {}, plotly_src="plotly.min.js")
     rule = re.search(r"(?m)^pre \{([^}]*)\}", html).group(1)
     assert "white-space: pre-wrap" in rule and "overflow-wrap: anywhere" in rule
+    from foldopt.report.result_page import spec_html
+
+    box = spec_html("a:\n  gamma: [1.0, 2.0]\n")
+    assert box.count("<span") == 2 and "display: block" in html  # a block per line
+    assert 'padding-left:6ch;text-indent:-6ch">  gamma: [1.0, 2.0]</span>' in box

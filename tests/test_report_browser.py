@@ -314,6 +314,11 @@ def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_pa
         "document.getElementById('folded').data.map(t => ({name: t.name}))")]
     assert {"crease 0 (mountain)", "crease 1 (valley)", "crease 2 (mountain)"} <= set(names)
     assert names.count("rulings") == 4  # every strip's rulings, drawn ...
+    # the pattern draws its mountains red and its valley blue (MV_COLORS), not black
+    drawn = pixels(page.locator("#pattern").screenshot())
+    r, g, b = drawn[..., 0], drawn[..., 1], drawn[..., 2]
+    assert np.sum((r > 170) & (g < 60) & (b < 60)) > 200  # #d00000
+    assert np.sum((r < 60) & (g > 50) & (g < 100) & (b > 170)) > 100  # #0050d0, not #0072B2
     assert page.evaluate("document.getElementById('folded').data.filter(t => t.name === "
                          "'rulings' && t.showlegend !== false).length") == 1  # ... named once
     # its top row in sight (the plot is taller than the window)

@@ -247,6 +247,18 @@ def files_html(source: Path, page: Path) -> str:
             "they are beside it.</p>")
 
 
+def spec_html(text: str, hang: int = 4) -> str:
+    """The spec as a box of its lines, each its own block: a line too long for the box
+    wraps (``page.css``), its continuation ``hang`` characters deeper than the line
+    starts, so that it does not read as a key of its own."""
+    lines = []
+    for line in text.rstrip("\n").split("\n"):
+        deep = len(line) - len(line.lstrip(" ")) + hang
+        lines.append(f'<span style="padding-left:{deep}ch;text-indent:-{deep}ch">'
+                     f"{esc(line)}</span>")
+    return f'<pre class="spec">{"".join(lines)}</pre>'
+
+
 def _pattern_hint(result: Result) -> str:
     mv = ('<b style="color:{M}">red: mountain</b>, <b style="color:{V}">blue: valley</b>'
           .format(**fg.MV_COLORS))
@@ -315,7 +327,7 @@ def page_for(result: Result, source: Path, out: Path) -> Callable[[str | None], 
  <div>{_creases_html(result, units)}<h2>Energies</h2>{energy_table(result, units)}
  <h2>Optimizer</h2>{optimizer_table(result)}
  <h2>Versions</h2>{versions_table(result)}<h2>Files</h2>{files_html(source, out)}</div>
- <div><h2>Spec</h2><pre>{esc(result.spec_yaml)}</pre></div>
+ <div><h2>Spec</h2>{spec_html(result.spec_yaml)}</div>
 </div>
 """
 
