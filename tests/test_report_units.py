@@ -170,6 +170,8 @@ def test_one_crease_page_names_the_unit_on_every_axis(pp_page):
     assert tau["hovertemplate"].endswith(" 1/mm<extra></extra>")
     v0 = next(t for t in traces if t.get("yaxis") == "y4" and t["name"] == "left")
     assert all(x.endswith(" mm") or x.startswith("∞") for x in v0["text"])
+    gamma0 = next(t for t in traces if t["name"] == "γ0 (preset)")
+    assert gamma0["hovertemplate"].endswith(" rad<extra></extra>")
     e_r = [t for t in traces if t.get("yaxis") == "y5"]
     model = in_physical_units(read_result(pp_page[0]))
     np.testing.assert_allclose(typed(e_r[0]["y"]), model.solution.left.ruling_energy * 1e6,

@@ -451,9 +451,9 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
     link = {"role": "link", "crease": crease}
 
     symbols = {1: "τ", 2: "γ", 3: "β", 4: "v0", 5: "e_R"}
-    # The unit after a hovered value (rows 2 and 3: their text names rad and degrees;
-    # row 4's text its unit).
-    after = {1: units.after(PER_LENGTH), 2: "", 3: "", 4: "", 5: units.after(DENSITY)}
+    # The unit after a hovered number (a hover text names its own: "rad = °", "mm").
+    after = {1: units.after(PER_LENGTH), 2: " rad", 3: " rad", 4: units.after(LENGTH),
+             5: units.after(DENSITY)}
 
     def line(row, y, name, color, *, dash=None, width=2.2, text=None, fmt=".4g", group=None,
              legend=True, linked=True):
@@ -463,7 +463,7 @@ def fields_figure(result: Result, *, crease: int = 0, height: int = 860,
             customdata=idx if linked else None, meta=link if linked else None,
             text=text, legendgroup=group or name, showlegend=legend,
             hovertemplate=(f"{what}: %{{text}}" if text is not None else
-                           f"{what}: %{{y:{fmt}}}") + after[row] + "<extra></extra>",
+                           f"{what}: %{{y:{fmt}}}{after[row]}") + "<extra></extra>",
             xaxis="x", yaxis="y" if row == 1 else f"y{row}",
         ))
 
