@@ -1,0 +1,57 @@
+"""The Bauhaus hat of 2 to 8 circles, each grown one circle at a time where its start is
+infeasible: outcome, energy, wall time, how it was reached, and two checks of the fold
+that do not use the optimizer (rulings crossing on the output grid, and how closely
+each circle's 3-D curve closes). Prints the table of ``docs/multi-crease.md`` (section
+"More circles").
+
+    python docs/hat_series.py                  # degree 6, 32 nodes: about 8 minutes
+    python docs/hat_series.py --nodes 64       # the shipped config's nodes (slower)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from foldopt.pipeline import run
+from foldopt.result import crossed_rulings
+from foldopt.spec import load_spec
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "bauhaus_hat.yaml"
+
+
+def seam_gaps(result) -> list[float]:
+    """Per circle, the 3-D distance between its curve's two ends (0 for a closed fold)."""
+    return [float(np.linalg.norm(c.solution.fields.crease_xyz[0]
+                                 - c.solution.fields.crease_xyz[-1])) for c in result.creases]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--nodes", type=int, default=32)
+    ap.add_argument("--degree", type=int, default=6)
+    ap.add_argument("--most", type=int, default=8, help="the most circles")
+    args = ap.parse_args()
+    print("| circles | outcome | E total | wall s | reached | crossings | largest seam gap "
+          "(circle) | mean fold angle, circle by circle |")
+    print("|---|---|---|---|---|---|---|---|")
+    for count in range(2, args.most + 1):
+        spec = load_spec(CONFIG, [f"creases.count={count}", f"basis.degree={args.degree}",
+                                  f"basis.nodes={args.nodes}", "solver.time_limit=1800"])
+        t0 = time.perf_counter()
+        r = run(spec)
+        wall = time.perf_counter() - t0
+        how = ("grown" if "one at a time" in r.optimizer.message else
+               "widened" if "widening" in r.optimizer.message else "at once")
+        gaps = seam_gaps(r)
+        worst = int(np.argmax(gaps))
+        means = ", ".join(f"{np.mean(np.abs(c.solution.fields.gamma)):.3f}" for c in r.creases)
+        print(f"| {count} | {r.status} | {r.energy.total:.4f} | {wall:.0f} | {how} | "
+              f"{len(crossed_rulings(r))} | {gaps[worst]:.1e} ({worst}) | {means} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
