@@ -71,9 +71,11 @@ class Widening:
                      else f"the first {self.first} directly")
             last = self.first + len(self.grown) - 1
             steps = ", ".join(str(len(g) - 1) for g in self.grown)
-            return (f"reached by adding the creases one at a time: {start}, then creases "
-                    f"{self.first} to {last} each from the fold before it, moved out to "
-                    f"its place in {steps} steps")
+            which = (f"crease {last}" if last == self.first else
+                     f"creases {self.first} to {last} each")
+            return (f"reached by adding the creases one at a time: {start}, then {which} "
+                    f"from the fold before it, moved to its place in {steps} steps (0: at "
+                    f"once)")
         if self.flat:
             return (f"the sheet relaxes flat (at {self.scales[-1]:.3g} of its width the fold "
                     f"angle reached its lower bound everywhere): the result is the flat "
@@ -354,30 +356,47 @@ def solve_by_growing(
             flat = model_at(count, 1.0, 1.0)
             return Widening(_flat(flat, sol), flat, widening.scales, True)
         if widening.stopped or _timed_out(sol):  # an iteration limit is still a fold
-            return _partial(widening, m - 1, count, base, grown, first)
+            return _partial(widening, m - 1, count, base, grown, first,
+                            placing=widening.stopped and m - 1 > first)
+        if deadline is not None and clock() >= deadline:
+            return _partial(widening, m - 1, count, base, grown, first, reason=_TIME)
         try:
             widening = solve_by_widening(lambda f, m=m: model_at(m, 1.0, f), solve_on,
                                          sol.tau_coeffs, sol.gamma_coeffs, deadline=deadline,
                                          clock=clock, start_margin=START_MARGIN)
         except InfeasibleStartError as exc:
+            if deadline is not None and clock() >= deadline:  # the limit, not the fold
+                return _partial(widening, m - 1, count, base, grown, first, reason=_TIME)
             raise InfeasibleStartError(
                 f"adding crease {m - 1} of {count} to the fold of the ones before it: "
                 f"{exc}") from None
         grown.append(widening.scales)
-    if widening.stopped or widening.flat:
-        return widening if widening.flat else _partial(widening, count, count, base, grown,
-                                                       first)
+    if widening.flat:
+        return widening
+    if widening.stopped:
+        return _partial(widening, count, count, base, grown, first, placing=True)
     return Widening(widening.solution, widening.model, base.scales, first=first,
                     grown=tuple(grown))
 
 
+_TIME = "time limit reached (solver.time_limit)"
+
+
 def _partial(widening: Widening, m: int, count: int, base: Widening,
-             grown: list[tuple[float, ...]], first: int) -> Widening:
-    """The fold of a pattern's first ``m`` creases (of ``count``), where growing it stopped."""
+             grown: list[tuple[float, ...]], first: int, *, placing: bool = False,
+             reason: str = "") -> Widening:
+    """The fold of a pattern's first ``m`` creases (of ``count``) where growing it stopped:
+    with ``placing``, while its last crease was still being moved to its place."""
     sol = widening.solution
-    if m < count:
-        message = (f"{sol.message}; the pattern was grown one crease at a time and stopped "
-                   f"with its first {m} of {count} creases: the fold written is of those")
-        sol = dataclasses.replace(sol, success=False, message=message)
-    return Widening(sol, widening.model, base.scales, stopped=True, first=first,
-                    grown=tuple(grown))
+    if not reason:  # a narrower sheet of the first creases keeps its own message
+        reason = (sol.message if widening.stopped and not placing else
+                  sol.message.split(";")[0].split(":")[0])
+    if placing:
+        what = (f"stopped while adding crease {m - 1} of {count}, before it reached its "
+                f"place; the fold written is of its first {m} creases as they were then")
+    else:
+        what = f"stopped with its first {m} of {count} creases; the fold written is of those"
+    message = (f"{reason}: the pattern was grown one crease at a time and {what} "
+               f"(E = {sol.evaluation.total:.6g}), not of the spec's pattern")
+    return Widening(dataclasses.replace(sol, success=False, message=message), widening.model,
+                    base.scales, stopped=True, first=first, grown=tuple(grown))

@@ -376,3 +376,30 @@ def test_a_crease_that_cannot_be_added_says_which():
 
     with pytest.raises(InfeasibleStartError, match="adding crease 2 of 3"):
         solve_by_growing(_Grown, 3, solve_on, np.array([0.5]), np.array([1.0]))
+
+
+def test_the_time_limit_between_two_creases_gives_the_fold_so_far():
+    """Wherever the deadline falls (each solve takes 1 s on a fake clock, every half second
+    tried), also right after a crease is added: the whole fold or the fold of the
+    creases solved so far, said so; never an error once the first creases folded."""
+    from foldopt.continuation import solve_by_growing
+
+    now = [0.0]
+    inner = _grown_solve_on()
+
+    def solve_on(model, tau, gamma, **kw):
+        now[0] += 1.0
+        return inner(model, tau, gamma, **kw)
+
+    for deadline in np.arange(0.5, 60.0, 0.5):  # the whole growth takes 53 s
+        now[0] = 0.0
+        try:
+            w = solve_by_growing(_Grown, 5, solve_on, np.array([0.5]), np.array([1.0]),
+                                 deadline=deadline, clock=lambda: now[0])
+        except InfeasibleStartError as exc:  # only before the first two creases folded
+            assert "adding crease" not in str(exc), (deadline, str(exc))
+            continue
+        assert w.stopped or w.model == _Grown(5, 1.0, 1.0), deadline
+        if w.stopped:
+            assert "grown one crease at a time and stopped" in w.solution.message
+            assert not w.solution.success
