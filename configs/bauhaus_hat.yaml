@@ -2,11 +2,9 @@
 # mountain and valley (Albers' and Huffman's models; Dias and Santangelo,
 # EPL 2012). The innermost circle has radius 1; the others are its offsets
 # 0.1 apart, with a band 0.1 wide inside the first and 0.05 outside the last.
-# The solve starts from a saddle on a narrower sheet and widens it
-# (the optimizer message says how far it got). It converges in about 2 min
-# on 2 busy cores (3 widening steps). With the outer band 0.1 wide it also
-# converged before the propagated circles' fits were smoothed (27 steps, about
-# 23 min, solver.time_limit=1500; not measured since).
+# The solve starts from a saddle; where that start is infeasible on the whole
+# pattern it is grown circle by circle (the optimizer message says how). It
+# converges in about 1-2 min on 2 busy cores; with creases.count=5 in about 6 min.
 name: bauhaus_hat
 crease:
   kappa_g: 1            # the innermost circle, radius 1 ...

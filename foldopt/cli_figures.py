@@ -160,10 +160,11 @@ def export(
                    f"the SVG pattern (--pattern x.svg)")
     hinges = rulings if rulings is not None else ex.HINGE_RULINGS
     if not res.converged:  # a fabricator may cut from these: say what they show
-        narrower = "narrower sheet" in res.optimizer.message
+        msg = res.optimizer.message
+        short = ("narrower sheet" in msg or "grown one crease at a time and stopped" in msg)
         typer.echo(f"warning: {result} did not converge; the files show its last fold"
-                   + (", on a narrower sheet than the spec's (the solve stopped widening "
-                      "it): not the part to cut" if narrower else "")
+                   + (", of a narrower sheet or fewer creases than the spec's (the solve "
+                      "stopped short of them): not the part to cut" if short else "")
                    + f" ({res.optimizer.message.split(';')[0]})", err=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ex.CrossingRulingsWarning)

@@ -472,10 +472,17 @@ class _Solver:
 
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
             if spec.creases is not None and spec.creases.count > GROWN_FROM:
-                widening = solve_by_growing(lambda m, f, last: model_at(f, m, last),
-                                            spec.creases.count, solve_on, tau_start,
-                                            gamma_start, first=GROWN_FROM,
-                                            deadline=self.deadline)
+                try:
+                    widening = solve_by_growing(lambda m, f, last: model_at(f, m, last),
+                                                spec.creases.count, solve_on, tau_start,
+                                                gamma_start, first=GROWN_FROM,
+                                                deadline=self.deadline)
+                except InfeasibleStartError as grown:  # the whole pattern narrowed instead
+                    try:
+                        widening = solve_by_widening(model_at, solve_on, tau_start,
+                                                     gamma_start, deadline=self.deadline)
+                    except InfeasibleStartError:
+                        raise grown from None
             else:
                 widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
                                              deadline=self.deadline, reach=spec.creases is None)

@@ -362,7 +362,11 @@ def crossed_rulings(result: Result) -> list[Crossing]:
         foot = cs[st.crease].solution.fields.crease_xy
         s = cs[st.crease].solution.fields.s
         d = r.exit_xy - foot
-        long = np.linalg.norm(d, axis=1) > 1e-12
+        # a ruling of no length is no ruling; at an inflection (kappa_g = 0) a grid point's
+        # ruling is a 0/0 limit (upsilon non-finite or huge, its direction a guess)
+        kappa = cs[st.crease].solution.fields.kappa_g
+        long = ((np.linalg.norm(d, axis=1) > 1e-12) & (np.abs(kappa) > 1e-9)
+                & np.isfinite(r.upsilon_exit) & (np.abs(r.upsilon_exit) < 1e6))
         cross = np.zeros(s.size, dtype=bool)
         both = long[:-1] & long[1:]
         cross[:-1] = both & _segments_cross(foot[:-1], d[:-1], foot[1:], d[1:])

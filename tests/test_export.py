@@ -420,6 +420,13 @@ def test_export_of_a_result_that_did_not_converge_warns(tmp_path, figures_app,
     assert "did not converge" in res.stderr and "narrower sheet" in res.stderr
     assert "not the part to cut" in res.stderr
     assert (tmp_path / "p.svg").exists()
+    grown = dataclasses.replace(r, optimizer=dataclasses.replace(
+        r.optimizer, success=False, message="time limit reached: the pattern was grown one "
+        "crease at a time and stopped with its first 3 of 5 creases; the fold written is "
+        "of those"))
+    res = CliRunner().invoke(figures_app, ["export", str(write_result(
+        grown, tmp_path / "grown.h5")), "--pattern", str(tmp_path / "g.svg")])
+    assert "fewer creases than the spec's" in res.stderr and "not the part to cut" in res.stderr
     res = CliRunner().invoke(figures_app, ["export", str(write_result(
         r, tmp_path / "ok.h5")), "--pattern", str(tmp_path / "q.svg")])
     assert "did not converge" not in res.stderr

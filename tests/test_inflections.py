@@ -67,3 +67,13 @@ def test_fields_at_an_inflection_continue_their_neighbours(solved, field):
         expected = (-y[i - 2] + 4 * y[i - 1] + 4 * y[i + 1] - y[i + 2]) / 6
         scale = np.abs(y[i - 2:i + 3]).max() + 1e-3
         assert abs(y[i] - expected) <= 1e-3 * scale, (name, field, y[i], expected)
+
+
+def test_no_crossing_is_reported_at_an_inflection(solved):
+    """The ruling of a grid point on an inflection is a 0/0 limit (its upsilon huge, its
+    direction a guess): the check of rulings that cross (foldopt solve's warning) leaves
+    it out instead of reporting it crossing its neighbours."""
+    from foldopt.result import crossed_rulings
+
+    _grid_inflection(solved)  # there is such a point
+    assert crossed_rulings(solved) == []

@@ -168,3 +168,15 @@ def test_crossed_rulings_finds_rulings_that_meet_inside_the_sheet(pleats):
     path = write_result(bad, Path(tempfile.mkdtemp()) / "bad.h5")
     out = CliRunner().invoke(app, ["info", str(path)])
     assert "crease 1's right side: its rulings cross inside the sheet" in out.output
+
+
+def test_where_growing_fails_the_whole_pattern_is_widened(monkeypatch, pleats):
+    """A pattern that cannot be grown (refused here) is solved as before growing was
+    tried: the whole pattern, narrowed and widened; its fold is the one solved at once."""
+    def refuse(*a, **k):
+        raise InfeasibleStartError("adding crease 2 of 3: refused here")
+
+    monkeypatch.setattr("foldopt.pipeline.solve_by_growing", refuse)
+    result = run(parse_spec(PLEAT))
+    assert result.converged
+    assert result.energy.total == pytest.approx(pleats[0].energy.total, rel=1e-9)

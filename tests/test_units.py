@@ -414,8 +414,8 @@ def test_materials_command(app):
     for m in materials.table():
         assert m.name in res.output
     assert "inextensible" in res.output
-    # in a terminal of 80 columns the names, which a spec types, are still whole
-    res = CliRunner().invoke(app, ["materials"], env={"COLUMNS": "80"})
+    # in a narrow terminal the names, which a spec types, are still whole
+    res = CliRunner().invoke(app, ["materials"], env={"COLUMNS": "60"})
     for m in materials.table():
         assert m.name in res.output
     data = json.loads(CliRunner().invoke(app, ["materials", "--json"]).output)
