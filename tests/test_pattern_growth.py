@@ -18,16 +18,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import PLEAT
-from test_multi_crease_edge import _edges, _one
+from test_multi_crease_edge import (
+    test_every_strip_is_isometric_to_its_flat_strip as isometric,
+)
 from test_multi_crease_edge import (
     test_strips_meet_along_each_crease_at_its_fold_angle as meeting,
 )
 
 from foldopt import continuation
-from foldopt.export import build_mesh
 from foldopt.optimize import InfeasibleStartError
 from foldopt.pipeline import run
-from foldopt.result import crossed_rulings, pattern_creases, strips
+from foldopt.result import crossed_rulings
 from foldopt.spec import parse_spec
 
 
@@ -111,23 +112,11 @@ def test_growing_a_pattern_reaches_the_fold_solved_at_once(pleats):
 
 
 def test_the_grown_pleat_is_isometric_and_continuous(pleats):
-    """Every strip's mesh keeps its flat edge lengths to its chord error, which falls
-    like the square of the ruling spacing; and the strips meet at every crease at its
-    fold angle."""
-    grown = pleats[1]
-    cs = pattern_creases(grown)
-    for st in strips(grown):
-        errors = []
-        for rulings in (11, 21, 41):
-            mesh = build_mesh(_one(grown, cs[st.crease]), rulings=rulings, segments=8,
-                              sides=(st.side,))
-            e = _edges(mesh.faces)
-            flat = np.linalg.norm(mesh.xy[e[:, 0]] - mesh.xy[e[:, 1]], axis=1)
-            folded = np.linalg.norm(mesh.xyz[e[:, 0]] - mesh.xyz[e[:, 1]], axis=1)
-            errors.append(np.max(np.abs(folded - flat) / flat))
-        assert errors[2] < 1e-3, (st.index, errors)
-        assert errors[2] < 0.4 * errors[1] < 0.16 * errors[0], (st.index, errors)
-    meeting(grown)
+    """The checks of tests/test_multi_crease_edge.py on the grown fold: every strip's mesh
+    keeps its flat edge lengths to its chord error, and the strips meet at every crease
+    at its fold angle."""
+    isometric(pleats[1])
+    meeting(pleats[1])
 
 
 # --- rulings that cross between the nodes ------------------------------------------------
