@@ -5,7 +5,7 @@ each circle's 3-D curve closes). Prints the table of ``docs/multi-crease.md`` (s
 "More circles").
 
     python docs/hat_series.py                  # degree 6, 32 nodes: about 8 minutes
-    python docs/hat_series.py --nodes 64       # the shipped config's nodes (slower)
+    python docs/hat_series.py --nodes 64       # the shipped nodes: 15 minutes and more
 """
 
 from __future__ import annotations
