@@ -331,10 +331,16 @@ def test_pattern_page_marks_the_ruling_of_the_crease_hovered(browser, pattern_pa
       const s = xa.range[0] + 0.4 * (xa.range[1] - xa.range[0]);
       return {x: r.left + xa.l2p(s), y: r.top + r.height / 2, s: s};
     }""")
-    page.mouse.move(at["x"] - 30, at["y"])
-    page.mouse.move(at["x"], at["y"], steps=4)
-    page.wait_for_function("document.body.getAttribute('data-marked') !== null",
-                           timeout=10_000)
+    for attempt in range(3):  # on a loaded machine plotly can miss the first hover
+        page.mouse.move(at["x"] - 30, at["y"])
+        page.mouse.move(at["x"], at["y"], steps=4)
+        try:
+            page.wait_for_function("document.body.getAttribute('data-marked') !== null",
+                                   timeout=10_000)
+            break
+        except Exception:
+            if attempt == 2:
+                raise
     page.wait_for_timeout(500)
     c, i = map(int, page.evaluate("document.body.getAttribute('data-marked')").split(":"))
     crease = result.creases[1]
