@@ -165,7 +165,7 @@ def export(
         typer.echo(f"warning: {result} did not converge; the files show its last fold"
                    + (", of a narrower sheet or fewer creases than the spec's (the solve "
                       "stopped short of them): not the part to cut" if short else "")
-                   + f" ({res.optimizer.message.split(';')[0]})", err=True)
+                   + f" ({msg.split(';')[0]})", err=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ex.CrossingRulingsWarning)
         try:

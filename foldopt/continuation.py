@@ -341,9 +341,8 @@ def solve_by_growing(
         message says which).
     """
     clock = time.perf_counter if clock is None else clock
-    builds = _Builds(lambda _: model_at(count, 1.0, 1.0), deadline, clock)
+    whole = model_at(count, 1.0, 1.0)
     try:
-        whole = builds(1.0)
         return Widening(solve_on(whole, tau, gamma), whole, (1.0,))
     except InfeasibleStartError:
         pass

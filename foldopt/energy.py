@@ -184,6 +184,9 @@ class EnergyModel:
     #: evaluations of every model in this process (the kernel choice of new models,
     #: :func:`foldopt.kernel.compiled`)
     process_evaluations = 0
+    #: nonlinear equality conditions beside the linear ones of the optimizer (none for
+    #: one crease; a pattern's later inflections, ``PatternModel.equality_count``)
+    equality_count = 0
 
     def __init__(self, sheet: Sheet, *, degree: int | None = None, nodes: int, K: float,
                  gamma0: float, crease_energy: bool = True, basis: Basis | None = None,

@@ -167,13 +167,12 @@ class Problem:
         """Refuse more equality constraints than free coefficients (SLSQP's native
         routine is driven past what it supports there, and can crash the process)."""
         A = self.equalities()
-        rows = ((0 if A is None else A.shape[0]) + (6 if self.closure is not None else 0)
-                + getattr(self.model, "equality_count", 0))
+        later = self.model.equality_count
+        rows = (0 if A is None else A.shape[0]) + (6 if self.closure is not None else 0) + later
         free = self.x0.size
         if rows < free:
             return
         n = self.model.inflections.size
-        later = getattr(self.model, "equality_count", 0)
         raise BasisTooSmallError(
             f"the crease has {n} inflection(s); foldopt sets tau = 0"
             + ("" if self.mode == "uniform" else " and gamma' = 0")
@@ -199,7 +198,7 @@ class Problem:
         A = self.equalities()
         if A is not None:
             out.append({"type": "eq", "fun": lambda x: A @ x, "jac": lambda x: A})
-        if getattr(self.model, "equality_count", 0):  # a pattern's later inflections
+        if self.model.equality_count:  # a pattern's later inflections
             out.append({"type": "eq", "fun": lambda x: self.model.equalities(self.at(x)),
                         "jac": lambda x: self._select(self.model.equality_jacobian(
                             self.at(x)))})
