@@ -171,6 +171,43 @@ class Band:
         self.count += 1
 
 
+class Coefficients:
+    """Every finished point's ``tau`` and ``gamma`` coefficients, as two NaN-padded tables
+    of one row a point (the basis size may vary from point to point, as with
+    ``basis.degree: auto``; a table widens when a larger one arrives). About 100 bytes a
+    point at degree 6, where one pair of arrays per point in a dict took about 900."""
+
+    def __init__(self, points: int) -> None:
+        self.sizes = np.zeros((points, 2), dtype=np.int64)
+        self.has = np.zeros(points, dtype=bool)
+        self.tables = [np.full((points, 0), math.nan), np.full((points, 0), math.nan)]
+
+    def set(self, k: int, tau: np.ndarray, gamma: np.ndarray) -> None:
+        for which, values in enumerate((tau, gamma)):
+            c = np.asarray(values, dtype=float).ravel()
+            table = self.tables[which]
+            if c.size > table.shape[1]:
+                wider = np.full((table.shape[0], c.size), math.nan)
+                wider[:, :table.shape[1]] = table
+                self.tables[which] = table = wider
+            table[k, :c.size] = c
+            table[k, c.size:] = math.nan
+            self.sizes[k, which] = c.size
+        self.has[k] = True
+
+    def get(self, k: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Point ``k``'s ``(tau, gamma)`` coefficients (copies), or ``None``."""
+        if not self.has[k]:
+            return None
+        tau, gamma = (self.tables[w][k, :self.sizes[k, w]].copy() for w in (0, 1))
+        return tau, gamma
+
+    def table(self, which: int) -> np.ndarray:
+        """All points' coefficients of ``tau`` (``which = 0``) or ``gamma`` (1), one
+        NaN-padded row a point (NaN rows for the points without)."""
+        return self.tables[which].copy()
+
+
 @dataclass(frozen=True)
 class PointRecord:
     """The state of one point, as summarised in ``sweep.h5`` and ``summary.csv``."""
@@ -235,7 +272,7 @@ class Records:
         self.resumed = np.zeros(n, dtype=bool)
         #: whether a finished point has its result file (every one, unless compact)
         self.has_file = np.zeros(n, dtype=bool)
-        self.coeffs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.coeffs = Coefficients(n)
         self.compact = compact
         self.curves: dict[int, tuple[np.ndarray, np.ndarray]] | None = None if compact else {}
         self.band = Band(plan.grid_points)
@@ -248,7 +285,7 @@ class Records:
     def __getitem__(self, k: int) -> PointRecord:
         values = dict(zip(NUMBERS, self.numbers[k].tolist(), strict=True))
         finished = self.is_finished(k)
-        tau, gamma = self.coeffs.get(k, (None, None))
+        tau, gamma = self.coeffs.get(k) or (None, None)
         left, right = (self.curves or {}).get(k, (None, None))
         return PointRecord(
             point=self.plan.points[k], status=_STATUS_NAME[int(self.status[k])],
@@ -311,7 +348,7 @@ class Records:
         self.resumed[k] = resumed
         self.has_file[k] = file
         self.warm_started += start.startswith("warm") and not resumed
-        self.coeffs[k] = (row.tau_coeffs, row.gamma_coeffs)
+        self.coeffs.set(k, row.tau_coeffs, row.gamma_coeffs)
         if self.curves is not None:
             self.curves[k] = (row.beta_left, row.beta_right)
         self.band.add(row)

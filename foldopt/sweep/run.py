@@ -89,7 +89,7 @@ class _Run:
         if self.warm:
             near = self.neighbours.nearest(self.plan.coords(k))
             if near is not None:
-                warm = warm_start(self.plan.stem(near), *self.records.coeffs[near])
+                warm = warm_start(self.plan.stem(near), *self.records.coeffs.get(near))
         return PointTask(base=self.plan.base, pairs=self.plan.pairs(k), name=self.plan.name,
                          warm=warm, skip=self.skip, compact=self.compact and k not in self.keep,
                          base_dir=self.plan.base_dir, points=self.plan.size)

@@ -38,7 +38,6 @@ sweep). NaN where a point has no result.
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
 import os
@@ -104,12 +103,10 @@ def _flag(x: float) -> str:
 
 
 def write_summary_csv(path: Path, plan, records: Records) -> None:
-    """One row per point, atomically."""
+    """One row per point, atomically, streamed to the file row by row (a sweep of 10,000
+    points held its whole text three times over, about 17 MB, when it was built first)."""
     from foldopt.store import atomic_path
 
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow([*CSV_COLUMNS[:5], *(a.key for a in plan.axes), *CSV_COLUMNS[5:]])
     cols = [_COLUMN[n] for n in _CSV_NUMBERS]
     after = [_COLUMN[n] for n in _CSV_AFTER_RANGE]
     lo, hi, sec = _COLUMN["gamma_min"], _COLUMN["gamma_max"], _COLUMN["seconds"]
@@ -120,28 +117,22 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
                [_num(x) for x in a.numbers] if a.numbers is not None else a.labels
                for a in plan.axes]
     outcomes = records.outcomes()
-    for k, (stem, values) in enumerate(zip(plan.stems(), plan.per_point(columns),
-                                           strict=True)):
-        row = records.numbers[k]
-        iterations, evaluations = (int(c) for c in records.counts[k])
-        writer.writerow([
-            k, f"{stem}.h5" if records.has_file[k] else "",
-            records.code(k), outcomes[k], records.start[k], *values, *(_num(row[c]) for c in cols),
-            _num(row[hi] - row[lo]), *(_num(row[c]) for c in after),
-            iterations if iterations >= 0 else "", evaluations if evaluations >= 0 else "",
-            _num(row[sec]), int(row[degree]) if math.isfinite(row[degree]) else "",
-            *(_num(row[c]) for c in errors), _flag(row[converged]), records.message[k],
-        ])
-    with atomic_path(path) as tmp:
-        tmp.write_text(buf.getvalue(), encoding="utf-8")
-
-
-def _coefficients(records: Records, which: int) -> np.ndarray:
-    size = max((c[which].size for c in records.coeffs.values()), default=0)
-    out = np.full((len(records), size), math.nan)
-    for k, c in records.coeffs.items():
-        out[k, :c[which].size] = c[which]
-    return out
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as out:
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow([*CSV_COLUMNS[:5], *(a.key for a in plan.axes), *CSV_COLUMNS[5:]])
+        for k, (stem, values) in enumerate(zip(plan.stems(), plan.per_point(columns),
+                                               strict=True)):
+            row = records.numbers[k].tolist()
+            iterations, evaluations = records.counts[k].tolist()
+            writer.writerow([
+                k, f"{stem}.h5" if records.has_file[k] else "",
+                records.code(k), outcomes[k], records.start[k], *values,
+                *(_num(row[c]) for c in cols), _num(row[hi] - row[lo]),
+                *(_num(row[c]) for c in after),
+                iterations if iterations >= 0 else "", evaluations if evaluations >= 0 else "",
+                _num(row[sec]), int(row[degree]) if math.isfinite(row[degree]) else "",
+                *(_num(row[c]) for c in errors), _flag(row[converged]), records.message[k],
+            ])
 
 
 def _curves(records: Records, side: int) -> np.ndarray:
@@ -238,7 +229,7 @@ def write_sweep_h5(path: Path, plan, records: Records) -> None:
         w.put("outcome", _text_column(records, lambda k: outcomes[k]), dtype=text)
         w.put("message", _text_column(records, lambda k: records.message[k]), dtype=text)
         for which, name in enumerate(("tau_coeffs", "gamma_coeffs")):
-            w.put(name, _coefficients(records, which)).dims[len(w.shape)].label = "coefficient"
+            w.put(name, records.coeffs.table(which)).dims[len(w.shape)].label = "coefficient"
         if records.band.count:
             _write_rulings(f, w, records)
 
