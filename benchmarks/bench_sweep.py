@@ -6,6 +6,7 @@ Three measurements, each printed as a table::
     python benchmarks/bench_sweep.py --scaling          # 100, 1,000, 10,000 points, 2 jobs
     python benchmarks/bench_sweep.py --scaling --sizes 100 1000 --modes compact files
     python benchmarks/bench_sweep.py --planning         # planning 10,000 and 50,000 points
+    python benchmarks/bench_sweep.py --summaries        # the parent's records and summaries
 
 The spec is the paper's quarter circle (kappa_g = 1, s in [0, pi/2], natural
 mode, default basis). The default table sweeps K in [1, 100] x gamma0 in
@@ -220,6 +221,66 @@ def planning(args, repeats: int = 3) -> None:
                   flush=True)
 
 
+# --------------------------------------------------------------------------- summaries
+
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def one_summaries_run(args) -> None:
+    """The parent's part of a compact sweep of ``args.one`` points without solving any:
+    every point's record filled with a made-up row (the sizes of a degree-6 solve), then
+    ``summary.csv`` and ``sweep.h5`` written once each. Prints a JSON line."""
+    import foldopt.store  # noqa: F401  (h5py and the writers: imported before measuring)
+    from foldopt.sweep.records import PointRow, Records
+    from foldopt.sweep.summaries import write_summary_csv, write_sweep_h5
+
+    with tempfile.TemporaryDirectory(prefix="bench-summaries-") as tmp:
+        root = Path(tmp)
+        plan = sw.plan_sweep(write_spec(root, args), scaling_grids(args.one))
+        rng = np.random.default_rng(0)
+        size = args.degree + 1
+        start = _peak_mb()
+        records = Records(plan, compact=True)
+        for k in range(plan.size):
+            parts = {"bending_left": 1.0, "bending_right": 1.0, "crease": 1.0, "total": 3.0}
+            records.fill(k, PointRow(
+                converged=True, message="", energy=parts, baseline={**parts, "total": 4.0},
+                reduction=0.25, gamma_min=1.0, gamma_max=2.0, upsilon_min=0.1, iterations=30,
+                evaluations=40, solve_seconds=0.03, tau_coeffs=rng.random(size),
+                gamma_coeffs=rng.random(size), beta_left=rng.random(plan.grid_points),
+                beta_right=rng.random(plan.grid_points)), start="warm", seconds=0.04,
+                file=False)
+        filled = _peak_mb()
+        t0 = time.perf_counter()
+        write_summary_csv(root / "summary.csv", plan, records)
+        t1 = time.perf_counter()
+        csv_peak = _peak_mb()
+        write_sweep_h5(root / "sweep.h5", plan, records)
+        t2 = time.perf_counter()
+        print(json.dumps({"points": plan.size, "start_mb": start, "records_mb": filled - start,
+                          "csv_mb": csv_peak - filled, "csv_s": t1 - t0,
+                          "h5_mb": _peak_mb() - csv_peak, "h5_s": t2 - t1,
+                          "peak_mb": _peak_mb()}), flush=True)
+
+
+def summaries(args) -> None:
+    """:func:`one_summaries_run` for each of ``--sizes``, each in a fresh process."""
+    print(f"{'points':>7} {'start MB':>8} {'records +MB':>11} {'csv +MB':>8} {'csv s':>6} "
+          f"{'h5 +MB':>7} {'h5 s':>6} {'peak MB':>8}")
+    for points in args.sizes:
+        cmd = [sys.executable, __file__, "--summaries", "--one", str(points),
+               "--degree", str(args.degree)]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+        print(f"{r['points']:>7} {r['start_mb']:>8.0f} {r['records_mb']:>11.1f} "
+              f"{r['csv_mb']:>8.1f} {r['csv_s']:>6.2f} {r['h5_mb']:>7.1f} {r['h5_s']:>6.2f} "
+              f"{r['peak_mb']:>8.0f}", flush=True)
+    print("+MB: growth of the peak resident size in that step (it never shrinks: a step "
+          "that fits under an earlier peak shows 0)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--points", type=int, default=100, help="about this many points")
@@ -233,9 +294,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1_000, 10_000])
     ap.add_argument("--modes", nargs="+", default=["compact"], choices=["compact", "files"],
                     help="--scaling: compact sweeps (rows), full ones (a file per point)")
+    ap.add_argument("--summaries", action="store_true",
+                    help="the parent's records and summary writes for --sizes points, "
+                         "without solving")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.one:
+    if args.one and args.summaries:
+        one_summaries_run(args)
+    elif args.summaries:
+        summaries(args)
+    elif args.one:
         one_scaling_run(args)
     elif args.planning:
         planning(args)

@@ -75,7 +75,7 @@ def test_pattern_energy_gradient_matches_central_differences(case):
     """Measured (relative to the largest component): pleat 3e-7, hat 3e-10."""
     name, _, ev, fd, _ = case
     err = np.max(np.abs(ev.gradient - fd)) / np.max(np.abs(fd))
-    assert err < 1e-5, (name, err)
+    assert err < {"pleat": 3e-6, "hat": 1e-8}[name], (name, err)
 
 
 def test_pattern_constraint_jacobian_matches_central_differences(case):
@@ -84,7 +84,7 @@ def test_pattern_constraint_jacobian_matches_central_differences(case):
     name, model, ev, _, fd_jac = case
     jac = model.inequality_jacobian(ev)
     err = np.max(np.abs(jac - fd_jac)) / np.max(np.abs(fd_jac))
-    assert err < 2e-5, (name, err)
+    assert err < {"pleat": 2e-5, "hat": 5e-8}[name], (name, err)
 
 
 def test_the_cases_reach_past_crease_0():

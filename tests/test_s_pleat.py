@@ -165,3 +165,43 @@ def test_every_strip_is_developable_by_finite_differences(solved):
         eps = 1e-3 * np.sin(3 * s)[:, None]
         bad = independent._det_residuals(s, xyz, np.cos(eps) * d + np.sin(eps) * np.cross(n, d))
         assert min(bad) > 10 * residuals[0], (k, side, bad)
+
+
+def test_inflection_conditions_jacobian_matches_central_differences(solved):
+    """The conditions that hold every later crease untwisted at its inflections are
+    nonlinear in crease 0's coefficients (through the propagation): their exact Jacobian
+    (:meth:`PatternModel.equality_jacobian`) against central differences of
+    :meth:`PatternModel.equalities`, at a fold off the solution (a seeded random step of
+    0.005, where the conditions are far from 0 and strongly curved). The differences'
+    own error is their h^2 truncation: measured 3.1e-4 at h = 1e-6 and 3.1e-6 at
+    h = 1e-7 on 2 creases, 9.8e-5 and 9.8e-7 on 3 (worst entry, relative to the
+    largest), falling 100-fold for a 10-fold smaller step, so what is left is the
+    differences' error, not the Jacobian's (on 2 creases Richardson-extrapolated
+    differences agree to 3.5e-7)."""
+    spec, result = solved
+    pattern = build_pattern(spec, build_sheet(spec))
+    model = PatternModel(pattern, degree=spec.basis.degree, nodes=spec.basis.nodes)
+    assert model.equality_count == 2 * (len(result.creases) - 1)
+    x = np.concatenate([result.solution.tau_coeffs, result.solution.gamma_coeffs])
+    x = x + 0.005 * np.random.default_rng(2).standard_normal(x.size)
+    n = model.basis.size
+    ev = model.evaluate(x[:n], x[n:], gradient=True)
+    jac = model.equality_jacobian(ev)
+    assert jac.shape == (model.equality_count, x.size)
+
+    def error(h: float) -> float:
+        fd = np.zeros_like(jac)
+        for j in range(x.size):
+            xp, xm = x.copy(), x.copy()
+            xp[j] += h
+            xm[j] -= h
+            fd[:, j] = (model.equalities(model.evaluate(xp[:n], xp[n:]))
+                        - model.equalities(model.evaluate(xm[:n], xm[n:]))) / (2 * h)
+        assert np.abs(fd).max() > 1e-2, "the conditions must depend on crease 0"
+        return float(np.abs(jac - fd).max() / np.abs(fd).max())
+
+    coarse, fine = error(1e-6), error(1e-7)
+    print(f"equality Jacobian, {len(result.creases)} creases: {coarse:.2e} at h = 1e-6, "
+          f"{fine:.2e} at h = 1e-7")
+    assert fine < 2e-5, fine
+    assert 30 < coarse / fine < 300, (coarse, fine)  # h^2: the differences' error
