@@ -157,21 +157,33 @@ def crease_line_style(index: int, assignment: str, points: int) -> dict:
 
 
 def crease_fields_figure(result: Result) -> Figure:
-    """Fold angle (unsigned) and torsion of every crease along its own arc length."""
+    """Fold angle (unsigned) and torsion of every crease: of an open pattern along each
+    crease's own arc length; of a closed one (concentric loops, each longer than the one
+    inside it) against the position around each loop as a fraction of its length, so that
+    the lobes of neighbouring loops line up as they do on the sheet (for circles the
+    fraction is the polar angle over 360 degrees)."""
     fig = Figure(figsize=(8, 6.5), layout="constrained")
     ax_g, ax_t = fig.subplots(2, 1, sharex=True)
     cs = pattern_creases(result)
+    around = bool(result.closed)
     for c in cs:
         f = c.solution.fields
+        x = (f.s - f.s[0]) / (f.s[-1] - f.s[0]) if around else f.s
         sign = c.sign or 1
         kw = crease_line_style(c.index, c.assignment, len(f.s))
         kw["label"] = f"crease {c.index} ({MV_WORDS[c.assignment]})"
-        ax_g.plot(f.s, np.degrees(sign * f.gamma), **kw)
-        ax_t.plot(f.s, f.tau, **kw)
+        ax_g.plot(x, np.degrees(sign * f.gamma), **kw)
+        ax_t.plot(x, f.tau, **kw)
     ax_g.set_ylabel("fold angle |gamma| (deg)")
     unit = _unit(result)
     ax_t.set_ylabel("torsion tau" + (f" (1/{unit})" if unit else ""))
-    ax_t.set_xlabel(_s_label(result) + ", each crease along its own arc length")
+    if around:
+        ax_t.set_xlabel("position around each loop, as a fraction of its length "
+                        "(0 and 1 are the same point)")
+        ax_t.set_xlim(0.0, 1.0)
+        ax_t.set_xticks(np.linspace(0.0, 1.0, 9))
+    else:
+        ax_t.set_xlabel(_s_label(result) + ", each crease along its own arc length")
     for ax in (ax_g, ax_t):
         ax.grid(True, alpha=0.3)
     ax_g.legend(fontsize="small", ncol=2 if len(cs) > 4 else 1)
