@@ -1,6 +1,6 @@
 """Benchmark: sweeps of the natural quarter circle.
 
-Three measurements, each printed as a table::
+Four measurements, each printed as a table::
 
     python benchmarks/bench_sweep.py                    # 100 points: 1 and 2 jobs, cold/warm
     python benchmarks/bench_sweep.py --scaling          # 100, 1,000, 10,000 points, 2 jobs
@@ -271,7 +271,8 @@ def summaries(args) -> None:
           f"{'h5 +MB':>7} {'h5 s':>6} {'peak MB':>8}")
     for points in args.sizes:
         cmd = [sys.executable, __file__, "--summaries", "--one", str(points),
-               "--degree", str(args.degree)]
+               "--degree", str(args.degree), "--nodes", str(args.nodes),
+               "--grid-points", str(args.grid_points)]
         done = subprocess.run(cmd, capture_output=True, text=True, check=True)
         r = json.loads(done.stdout.strip().splitlines()[-1])
         print(f"{r['points']:>7} {r['start_mb']:>8.0f} {r['records_mb']:>11.1f} "

@@ -174,10 +174,10 @@ def test_inflection_conditions_jacobian_matches_central_differences(solved):
     :meth:`PatternModel.equalities`, at a fold off the solution (a seeded random step of
     0.005, where the conditions are far from 0 and strongly curved). The differences'
     own error is their h^2 truncation: measured 3.1e-4 at h = 1e-6 and 3.1e-6 at
-    h = 1e-7 on 2 creases, 9.8e-5 and 9.8e-7 on 3 (worst entry, relative to the
-    largest), falling 100-fold for a 10-fold smaller step, so what is left is the
-    differences' error, not the Jacobian's (on 2 creases Richardson-extrapolated
-    differences agree to 3.5e-7)."""
+    h = 1e-7 on 2 creases, 1.3e-4 and 1.3e-6 on 3 (worst entry of each condition's
+    row, relative to that row's largest), falling 100-fold for a 10-fold smaller step,
+    so what is left is the differences' error, not the Jacobian's (on 2 creases
+    Richardson-extrapolated differences agree to 3.5e-7)."""
     spec, result = solved
     pattern = build_pattern(spec, build_sheet(spec))
     model = PatternModel(pattern, degree=spec.basis.degree, nodes=spec.basis.nodes)
@@ -197,8 +197,9 @@ def test_inflection_conditions_jacobian_matches_central_differences(solved):
             xm[j] -= h
             fd[:, j] = (model.equalities(model.evaluate(xp[:n], xp[n:]))
                         - model.equalities(model.evaluate(xm[:n], xm[n:]))) / (2 * h)
-        assert np.abs(fd).max() > 1e-2, "the conditions must depend on crease 0"
-        return float(np.abs(jac - fd).max() / np.abs(fd).max())
+        scale = np.abs(fd).max(axis=1)  # each condition by its own largest entry
+        assert scale.min() > 1e-2, "every condition must depend on crease 0"
+        return float((np.abs(jac - fd).max(axis=1) / scale).max())
 
     coarse, fine = error(1e-6), error(1e-7)
     print(f"equality Jacobian, {len(result.creases)} creases: {coarse:.2e} at h = 1e-6, "

@@ -27,7 +27,12 @@ def test_coefficients_keep_every_size_exactly():
     assert tau_table.shape == (6, 9) and gamma_table.shape == (6, 17)
     np.testing.assert_array_equal(tau_table[3], given[3][0])
     assert np.isnan(tau_table[0, 5:]).all() and np.isnan(tau_table[1]).all()
-    store.set(3, np.ones(2), np.ones(2))
-    assert store.get(3)[0].size == 2 and np.isnan(store.table(0)[3, 2:]).all()
-    store.table(0)[4, 0] = 99.0  # a copy: the store is not changed through it
+    store.set(3, np.ones(2), np.ones(2))  # the widest tau set again, with fewer
+    assert store.get(3)[0].size == 2 and store.table(0).shape == (6, 5)
+    assert np.isnan(store.table(0)[3, 2:]).all()
+    got = store.get(4)
+    got[0][0] = 99.0  # a copy: the store is not changed through it
     assert store.get(4)[0][0] == given[4][0][0]
+    store.table(0)[4, 0] = 99.0  # the same for the table
+    assert store.get(4)[0][0] == given[4][0][0]
+    assert Coefficients(3).table(1).shape == (3, 0)

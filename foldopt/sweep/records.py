@@ -174,8 +174,8 @@ class Band:
 class Coefficients:
     """Every finished point's ``tau`` and ``gamma`` coefficients, as two NaN-padded tables
     of one row a point (the basis size may vary from point to point, as with
-    ``basis.degree: auto``; a table widens when a larger one arrives). About 100 bytes a
-    point at degree 6, where one pair of arrays per point in a dict took about 900."""
+    ``basis.degree: auto``; a table widens when a larger one arrives). About 130 bytes a
+    point at degree 6, where one pair of arrays per point in a dict took about 450."""
 
     def __init__(self, points: int) -> None:
         self.sizes = np.zeros((points, 2), dtype=np.int64)
@@ -204,8 +204,10 @@ class Coefficients:
 
     def table(self, which: int) -> np.ndarray:
         """All points' coefficients of ``tau`` (``which = 0``) or ``gamma`` (1), one
-        NaN-padded row a point (NaN rows for the points without)."""
-        return self.tables[which].copy()
+        NaN-padded row a point (NaN rows for the points without), as wide as the largest
+        point's."""
+        width = int(self.sizes[self.has, which].max(initial=0))
+        return self.tables[which][:, :width].copy()
 
 
 @dataclass(frozen=True)

@@ -117,7 +117,7 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
                [_num(x) for x in a.numbers] if a.numbers is not None else a.labels
                for a in plan.axes]
     outcomes = records.outcomes()
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as out:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as out:
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow([*CSV_COLUMNS[:5], *(a.key for a in plan.axes), *CSV_COLUMNS[5:]])
         for k, (stem, values) in enumerate(zip(plan.stems(), plan.per_point(columns),
