@@ -156,19 +156,31 @@ def crease_line_style(index: int, assignment: str, points: int) -> dict:
     return kw
 
 
+def _turn_degrees(s: np.ndarray, kappa_g: np.ndarray) -> np.ndarray:
+    """How far a closed crease's flat tangent has turned from its start at each ``s``, in
+    degrees, scaled so that the loop ends at 360 (the trapezoidal integral of ``kappa_g``
+    on the grid)."""
+    k = np.broadcast_to(np.asarray(kappa_g, dtype=float), s.shape)
+    turn = np.concatenate([[0.0], np.cumsum(0.5 * (k[1:] + k[:-1]) * np.diff(s))])
+    return 360.0 * turn / turn[-1]
+
+
 def crease_fields_figure(result: Result) -> Figure:
     """Fold angle (unsigned) and torsion of every crease: of an open pattern along each
     crease's own arc length; of a closed one (concentric loops, each longer than the one
-    inside it) against the position around each loop as a fraction of its length, so that
-    the lobes of neighbouring loops line up as they do on the sheet (for circles the
-    fraction is the polar angle over 360 degrees)."""
+    inside it) against how far each loop's flat tangent has turned from its start, in
+    degrees (the integral of ``kappa_g``, scaled to a full turn). Concentric offsets
+    share their tangent direction along their common normals, so the lobes of
+    neighbouring loops line up as they do on the sheet; for circles it is the polar
+    angle. (The creases of a closed pattern turn one way: foldopt refuses inflections
+    there, so the turn grows monotonically.)"""
     fig = Figure(figsize=(8, 6.5), layout="constrained")
     ax_g, ax_t = fig.subplots(2, 1, sharex=True)
     cs = pattern_creases(result)
     around = bool(result.closed)
     for c in cs:
         f = c.solution.fields
-        x = (f.s - f.s[0]) / (f.s[-1] - f.s[0]) if around else f.s
+        x = _turn_degrees(f.s, f.kappa_g) if around else f.s
         sign = c.sign or 1
         kw = crease_line_style(c.index, c.assignment, len(f.s))
         kw["label"] = f"crease {c.index} ({MV_WORDS[c.assignment]})"
@@ -178,10 +190,10 @@ def crease_fields_figure(result: Result) -> Figure:
     unit = _unit(result)
     ax_t.set_ylabel("torsion tau" + (f" (1/{unit})" if unit else ""))
     if around:
-        ax_t.set_xlabel("position around each loop, as a fraction of its length "
-                        "(0 and 1 are the same point)")
-        ax_t.set_xlim(0.0, 1.0)
-        ax_t.set_xticks(np.linspace(0.0, 1.0, 9))
+        ax_t.set_xlabel("around each loop: how far its tangent has turned from the start "
+                        "(deg)")
+        ax_t.set_xlim(0.0, 360.0)
+        ax_t.set_xticks(np.arange(0.0, 361.0, 45.0))
     else:
         ax_t.set_xlabel(_s_label(result) + ", each crease along its own arc length")
     for ax in (ax_g, ax_t):

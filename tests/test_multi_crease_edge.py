@@ -410,25 +410,29 @@ def rings():
 def test_the_creases_figure_lines_up_concentric_loops_and_keeps_open_arc_lengths(rings,
                                                                                   pleat):
     """Concentric loops are each longer than the one inside: the creases figure draws
-    them against the position around each loop (a fraction of its length), so every
-    loop spans [0, 1] and the same fraction is the same polar angle; an open pattern
-    keeps each crease's own arc length."""
-    from foldopt.plots_pattern import crease_fields_figure
+    them against how far each one's flat tangent has turned from its start (degrees),
+    which concentric offsets share along their common normals, so every loop spans
+    [0, 360] and, for circles, it is the polar angle; an open pattern keeps each
+    crease's own arc length. The turn is exact for a loop that is not a circle too
+    (``kappa_g = 1 + 0.3 cos 2s`` turns by ``s + 0.15 sin 2s``)."""
+    from foldopt.plots_pattern import _turn_degrees, crease_fields_figure
     from foldopt.result import pattern_creases
 
     fig = crease_fields_figure(rings)
     lengths = []
     for line, c in zip(fig.axes[1].get_lines(), pattern_creases(rings), strict=True):
         x, s = np.asarray(line.get_xdata()), c.solution.fields.s
-        assert x[0] == 0.0 and x[-1] == 1.0
-        np.testing.assert_allclose(x, (s - s[0]) / (s[-1] - s[0]))
-        xy = c.solution.fields.crease_xy  # the flat circle: the fraction is the angle
+        assert x[0] == 0.0 and x[-1] == pytest.approx(360.0, abs=1e-12)
+        xy = c.solution.fields.crease_xy  # the flat circle: the turn is the polar angle
         xy = xy - xy[:-1].mean(axis=0)  # about its centre
         turn = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
-        np.testing.assert_allclose(np.abs(turn - turn[0]) / (2 * np.pi), x, atol=1e-6)
+        np.testing.assert_allclose(np.degrees(np.abs(turn - turn[0])), x, atol=1e-4)
         lengths.append(s[-1] - s[0])
     assert lengths == sorted(lengths) and lengths[0] < lengths[-1]
-    assert "fraction of its length" in fig.axes[1].get_xlabel()
+    assert "tangent has turned" in fig.axes[1].get_xlabel()
+    s = np.linspace(0.0, 2 * np.pi, 2001)
+    np.testing.assert_allclose(_turn_degrees(s, 1 + 0.3 * np.cos(2 * s)),
+                               np.degrees(s + 0.15 * np.sin(2 * s)), atol=1e-4)
     fig = crease_fields_figure(pleat)
     for line, c in zip(fig.axes[1].get_lines(), pattern_creases(pleat), strict=True):
         np.testing.assert_array_equal(line.get_xdata(), c.solution.fields.s)
