@@ -6,6 +6,8 @@ each circle's 3-D curve closes). Prints the table of ``docs/multi-crease.md`` (s
 
     python docs/hat_series.py                  # degree 6, 32 nodes: about 8 minutes
     python docs/hat_series.py --nodes 64       # the shipped nodes: 15 minutes and more
+    python docs/hat_series.py --nodes 64 --propagated-max 15 --circles 3 5 6 7 8
+                                               # the outer circles' series cut at degree 15
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from foldopt import pattern_energy
 from foldopt.pipeline import run
 from foldopt.result import crossed_rulings
 from foldopt.spec import load_spec
@@ -34,11 +37,18 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, default=32)
     ap.add_argument("--degree", type=int, default=6)
     ap.add_argument("--most", type=int, default=8, help="the most circles")
+    ap.add_argument("--circles", type=int, nargs="+", default=None,
+                    help="these circle counts instead of 2 to --most")
+    ap.add_argument("--propagated-max", type=int, default=None,
+                    help="the largest degree of the propagated circles' series "
+                         "(foldopt.pattern_energy.PROPAGATED_DEGREE_MAX; default: no limit "
+                         "but the fit points', 4 x the degree)")
     args = ap.parse_args()
+    pattern_energy.PROPAGATED_DEGREE_MAX = args.propagated_max
     print("| circles | outcome | E total | wall s | reached | crossings | largest seam gap "
           "(circle) | mean fold angle, circle by circle |")
     print("|---|---|---|---|---|---|---|---|")
-    for count in range(2, args.most + 1):
+    for count in args.circles or range(2, args.most + 1):
         spec = load_spec(CONFIG, [f"creases.count={count}", f"basis.degree={args.degree}",
                                   f"basis.nodes={args.nodes}", "solver.time_limit=1800"])
         t0 = time.perf_counter()

@@ -47,11 +47,20 @@ def pattern_basis(pattern: Pattern, k: int, degree: int) -> Basis:
 FIT_DENSITY = 4
 
 
+#: The largest degree of a propagated crease's series, or ``None``: no limit but the fit
+#: points'. A knob for experiments (``docs/hat_series.py --propagated-max``,
+#: ``docs/dev/propagation.md``), not a spec setting.
+PROPAGATED_DEGREE_MAX: int | None = None
+
+
 def propagated_degree(degree: int, nodes: int, closed: bool) -> int:
     """The degree of a propagated crease's series: four times crease 0's, with at least
-    four fit points (:data:`FIT_DENSITY` rulings per node) per coefficient."""
+    four fit points (:data:`FIT_DENSITY` rulings per node) per coefficient (and at most
+    :data:`PROPAGATED_DEGREE_MAX`, when set)."""
     points = FIT_DENSITY * nodes
     most = (points // 4 - 1) // 2 if closed else points // 4 - 1
+    if PROPAGATED_DEGREE_MAX is not None:
+        most = min(most, PROPAGATED_DEGREE_MAX)
     return max(degree, min(4 * degree, most))
 
 
