@@ -44,6 +44,11 @@ QUANTITIES = (
 SCALE = {"reduction": 100.0}
 
 
+def _shown(data: SweepData, name: str) -> np.ndarray:
+    """Quantity ``name`` of the sweep as the figures draw it (:data:`SCALE`)."""
+    return np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0)
+
+
 def _flat(data: SweepData) -> np.ndarray:
     """Whether each point relaxed flat (outcome ``flat``), grid-shaped; all False for
     files without outcomes (sweep summaries before 2.0)."""
@@ -63,7 +68,7 @@ def _axis_values(data: SweepData, k: int) -> tuple[np.ndarray, list[str] | None]
 
 def _lines(data: SweepData, name: str, k: int) -> list[tuple[str, np.ndarray]]:
     """The quantity along axis ``k``: one (label, values) per combination of the others."""
-    return _lines_of(data, np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0), k)
+    return _lines_of(data, _shown(data, name), k)
 
 
 def _lines_of(data: SweepData, arr: np.ndarray, k: int) -> list[tuple[str, np.ndarray]]:
@@ -136,7 +141,7 @@ def heatmap_figure(data: SweepData, i: int = 0, j: int = 1) -> Figure:
                  if m not in (i, j)]
         note = " (" + ", ".join(fixed) + ")"
     for ax, (name, title) in zip(axes, QUANTITIES, strict=True):
-        arr = np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0)
+        arr = _shown(data, name)
         index = [0] * arr.ndim
         index[i], index[j] = slice(None), slice(None)
         grid = arr[tuple(index)]
