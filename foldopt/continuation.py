@@ -18,13 +18,19 @@ adds the creases one at a time instead: the first two by widening, then each
 next crease from the fold of the ones before it (only crease 0's fields are
 unknowns, so that fold is a start of the larger pattern), the new crease moved
 out from the edge of the sheet that fold was solved on to its place.
+
+A closed pattern's later circles are series fitted to what the strip before gives
+(:mod:`foldopt.pattern_energy`), and the degree they can keep falls with every strip
+crossed. :func:`raise_propagated_degree` continues a fold in that degree: from a low
+one up, each from the last fold, while the circles close better
+(:func:`foldopt.pattern_energy.propagated_degrees`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -399,3 +405,75 @@ def _partial(widening: Widening, m: int, count: int, base: Widening,
                f"(E = {sol.evaluation.total:.6g}), not of the spec's pattern")
     return Widening(dataclasses.replace(sol, success=False, message=message), widening.model,
                     base.scales, stopped=True, first=first, grown=tuple(grown))
+
+
+@dataclass(frozen=True)
+class Raised:
+    """A closed pattern's fold continued in its propagated degree
+    (:func:`raise_propagated_degree`): the fold kept, its model, every degree solved and
+    its circles' largest seam gap, how many of them were kept (the last kept is the fold),
+    and why the raising stopped short of the last degree ("" where it did not)."""
+
+    solution: Solution
+    model: EnergyModel
+    degrees: tuple[int, ...]
+    gaps: tuple[float, ...]
+    kept: int
+    stop: str = ""
+
+    def describe(self) -> str:
+        kept = self.degrees[self.kept - 1]
+        gaps = ", ".join(f"{g:.1e}" for g in self.gaps[:self.kept])
+        said = (f"the later circles' series of degree {kept}" if self.kept == 1 else
+                f"the later circles' series raised from degree {self.degrees[0]} to "
+                f"{kept}")
+        out = f"{said} (their largest seam gap {gaps})"
+        return f"{out}; {self.stop}" if self.stop else out
+
+
+def raise_propagated_degree(
+    model_at: Callable[[int], EnergyModel], degrees: Sequence[int],
+    solve_on: Callable[..., Solution], solution: Solution, model: EnergyModel, *,
+    deadline: float | None = None, clock: Callable[[], float] | None = None,
+) -> Raised:
+    """Continue ``solution`` (a converged fold of ``model``, a closed
+    :class:`~foldopt.pattern_energy.PatternModel` whose later circles' series have
+    ``degrees[0]``) to the next propagated degrees, each solved from the last fold on
+    ``model_at(degree)``; keep the last whose circles close better than the one before.
+
+    The criterion is the largest seam gap of the circles
+    (:meth:`~foldopt.pattern_energy.PatternModel.seam_gaps`): an exact propagation of a
+    closed crease closes, so the gap measures how well the series follow their strips,
+    without the optimizer. A higher degree follows them more closely where the strips
+    carry its harmonics; where they are amplified past what the fit can hold
+    (``docs/dev/propagation.md``) the fold's start at the next degree is infeasible, or
+    its circles close worse. The raising stops at the first degree whose start is
+    infeasible (``upsilon_exit <= 0``: its series put an edge of regression into a
+    strip), whose solve does not converge, or whose circles close no better, and when
+    the time limit (``deadline`` on ``clock``) comes.
+    """
+    clock = time.perf_counter if clock is None else clock
+    gaps = [float(np.nanmax(model.seam_gaps(solution.evaluation)))]
+    kept, stop = (solution, model), ""
+    for degree in degrees[1:]:
+        if deadline is not None and clock() >= deadline:
+            stop = f"the time limit came before degree {degree}"
+            break
+        nxt = model_at(degree)
+        try:
+            step = solve_on(nxt, kept[0].tau_coeffs, kept[0].gamma_coeffs,
+                            start_margin=START_MARGIN)
+        except InfeasibleStartError as exc:  # its first clause says where
+            where = str(exc).split("infeasible: ", 1)[-1].split(";")[0]
+            stop = f"at degree {degree} that fold is infeasible: {where}"
+            break
+        if not step.success or _timed_out(step):
+            stop = f"at degree {degree} the solve did not converge ({step.message})"
+            break
+        gap = float(np.nanmax(nxt.seam_gaps(step.evaluation)))
+        if not gap < gaps[-1]:
+            stop = f"at degree {degree} the circles close no better ({gap:.1e})"
+            break
+        gaps.append(gap)
+        kept = (step, nxt)
+    return Raised(kept[0], kept[1], tuple(degrees), tuple(gaps), len(gaps), stop)

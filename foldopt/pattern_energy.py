@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
+from foldopt.closure import Closure
 from foldopt.conventions import EXIT_EDGE, SIDES, SIGMAS
 from foldopt.crease import SheetError
 from foldopt.energy import GAMMA_MARGIN, EnergyModel, Evaluation
@@ -52,6 +53,13 @@ FIT_DENSITY = 4
 #: ``docs/dev/propagation.md``), not a spec setting.
 PROPAGATED_DEGREE_MAX: int | None = None
 
+#: The propagated degrees a closed pattern is solved at (:func:`propagated_degrees`):
+#: from this many times crease 0's degree ...
+PROPAGATED_FIRST = 2.5
+#: ... up in steps of this many times crease 0's degree (at least 1) to
+#: :func:`propagated_degree`'s.
+PROPAGATED_STEP = 0.5
+
 
 def propagated_degree(degree: int, nodes: int, closed: bool) -> int:
     """The degree of a propagated crease's series: four times crease 0's, with at least
@@ -62,6 +70,27 @@ def propagated_degree(degree: int, nodes: int, closed: bool) -> int:
     if PROPAGATED_DEGREE_MAX is not None:
         most = min(most, PROPAGATED_DEGREE_MAX)
     return max(degree, min(4 * degree, most))
+
+
+def propagated_degrees(degree: int, nodes: int, closed: bool) -> list[int]:
+    """The propagated degrees a pattern is solved at, in order: one, the full
+    :func:`propagated_degree`, for an open pattern; for a closed one from
+    :data:`PROPAGATED_FIRST` times crease 0's degree up to the full one
+    (:func:`foldopt.continuation.raise_propagated_degree` keeps the highest whose circles
+    close better than the one before).
+
+    Why: a harmonic ``n`` of crease ``k`` reaches crease ``k + 1`` amplified like ``n^2``
+    (:func:`smoothing_penalty`), so the harmonics a propagated circle can carry fall with
+    every strip crossed. On the Bauhaus hat (degree 6, 64 nodes,
+    ``docs/dev/propagation.md``) degree 24 is the converged fold of 4 circles, and from 6
+    circles on no fold at 24 closes (seam gap 5e-2 and more), where 15 closes to 3e-3.
+    """
+    full = propagated_degree(degree, nodes, closed)
+    if not closed:
+        return [full]
+    first = min(full, max(degree, round(PROPAGATED_FIRST * degree)))
+    step = max(1, round(PROPAGATED_STEP * degree))
+    return [*range(first, full, step), full]
 
 
 #: The smoothness penalty of a propagated closed crease's fit (:func:`smoothing_penalty`):
@@ -152,6 +181,8 @@ class PatternModel:
     degree : the degree of crease 0's series (Legendre; Fourier harmonics): the unknowns.
     nodes : quadrature nodes per crease.
     crease_energy : include the creases' energies (natural, fixed) or not (uniform).
+    propagated : the degree of the later creases' series (default
+        :func:`propagated_degree`'s).
 
     The later creases' series are fitted, not free: they take a higher degree
     (:func:`propagated_degree`) at no cost in unknowns, so that the fit follows
@@ -159,13 +190,16 @@ class PatternModel:
     """
 
     def __init__(self, pattern: Pattern, *, degree: int, nodes: int,
-                 crease_energy: bool = True) -> None:
+                 crease_energy: bool = True, propagated: int | None = None) -> None:
         self.pattern = pattern
         m = pattern.count
+        if propagated is None:
+            propagated = propagated_degree(degree, nodes, pattern.closed)
+        #: the degree of the later creases' series
+        self.propagated = propagated
         self.models = [
             EnergyModel(pattern.sheets[k], basis=pattern_basis(
-                pattern, k, degree if k == 0 else propagated_degree(degree, nodes,
-                                                                     pattern.closed)),
+                pattern, k, degree if k == 0 else propagated),
                 nodes=nodes, K=pattern.K[k], gamma0=pattern.gamma0[k],
                 crease_energy=crease_energy, counted=("all" if k == 0 else "ends", "all"))
             for k in range(m)]
@@ -191,6 +225,7 @@ class PatternModel:
                 self._inflection_rows.append(
                     (k, np.concatenate([V, 0.5 * SIGMAS[1] * V1], axis=1)))
         self.evaluations = 0
+        self._closures: list[Closure | None] | None = None  # built by seam_gaps
         #: per crease but the last, the right rulings that carry its fold to the next
         #: (FIT_DENSITY per node), their weights, and d(local inputs)/d(coefficients)
         self._carriers = []
@@ -256,6 +291,22 @@ class PatternModel:
                 chains.append(step @ chains[k])
         return PatternEvaluation(tuple(evs), tuple(coeffs), tuple(chains), tuple(props),
                                  float(total), grad, self.pattern.signs, tuple(masks))
+
+    def seam_gaps(self, ev: PatternEvaluation) -> np.ndarray:
+        """Per crease, how far its folded 3-D curve misses closing: ``|X(L) - X(0)|``
+        integrated from its own fields (:class:`~foldopt.closure.Closure`), in the
+        pattern's units; NaN for an open crease.
+
+        Crease 0 closes by a constraint of the solve; a later circle closes only as well
+        as its series follows the strip before it (the exact propagation of a closed
+        crease closes), so its gap measures the propagation's error without the
+        optimizer (:func:`foldopt.continuation.raise_propagated_degree`)."""
+        if self._closures is None:
+            self._closures = [Closure(m.sheet.crease, m.basis) if m.sheet.crease.closed
+                              else None for m in self.models]
+        return np.array([np.nan if c is None else
+                         c(*coeffs).position * c.crease.length
+                         for c, coeffs in zip(self._closures, ev.coefficients, strict=True)])
 
     # ----------------------------------------------------------------------------------
     # The optimizer's view (foldopt.optimize.Problem)

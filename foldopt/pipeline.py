@@ -21,7 +21,7 @@ import scipy
 from foldopt import __version__
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
 from foldopt.closure import Closure, NoClosedFoldError, closed_start
-from foldopt.continuation import solve_by_growing, solve_by_widening
+from foldopt.continuation import raise_propagated_degree, solve_by_growing, solve_by_widening
 from foldopt.conventions import SIDES, SIGMAS
 from foldopt.convergence import Comparable, DegreeStudy, agree, degree_sequence
 from foldopt.crease import FlatCrease, Sheet
@@ -29,7 +29,7 @@ from foldopt.domain import ruling_direction
 from foldopt.energy import EnergyModel, Evaluation
 from foldopt.optimize import BasisTooSmallError, InfeasibleStartError, Solution, solve
 from foldopt.pattern import Pattern, offset_pattern
-from foldopt.pattern_energy import PatternModel, pattern_basis
+from foldopt.pattern_energy import PatternModel, pattern_basis, propagated_degrees
 from foldopt.reach import ReachConstraint
 from foldopt.result import (
     Configuration,
@@ -382,6 +382,9 @@ class _Solver:
         self.spec, self.sheet, self.callback = spec, sheet, callback
         self.deadline = time.perf_counter() + spec.solver.time_limit  # for all the solves
         self._patterns: dict[tuple[float, int | None, float], Pattern] = {}
+        #: the degree of a pattern's later creases' series in the models being built
+        #: (``None``: :func:`~foldopt.pattern_energy.propagated_degree`'s)
+        self.propagated: int | None = None
 
     def pattern(self, scale: float = 1.0, count: int | None = None,
                 last: float = 1.0) -> Pattern:
@@ -422,9 +425,18 @@ class _Solver:
             if count == spec.creases.count:
                 count = None
             return PatternModel(self.pattern(scale, count, last), degree=degree,
-                                nodes=spec.basis.nodes, crease_energy=not uniform)
+                                nodes=spec.basis.nodes, crease_energy=not uniform,
+                                propagated=self.propagated)
 
         return basis, pattern_at, first.sheets[0]
+
+    def _raised(self, degree: int, propagated: int) -> PatternModel:
+        """The whole pattern's model with its later creases' series of degree
+        ``propagated`` (:func:`~foldopt.continuation.raise_propagated_degree`)."""
+        self.propagated = propagated
+        return PatternModel(self.pattern(1.0), degree=degree, nodes=self.spec.basis.nodes,
+                            crease_energy=self.spec.fold.mode != "uniform",
+                            propagated=propagated)
 
     def at(self, degree: int, start: tuple[np.ndarray, np.ndarray] | None,
            warm: Mapping[str, Sequence[float]] | None) -> tuple[Solution, EnergyModel]:
@@ -470,6 +482,11 @@ class _Solver:
                          start_margin=start_margin, reach=reach_of(model) if reach else None,
                          time_limit=max(0.0, self.deadline - time.perf_counter()))
 
+        propagated = [None]
+        if spec.creases is not None and spec.fold.mode != "fixed":
+            propagated = propagated_degrees(degree, spec.basis.nodes,
+                                            self.pattern(1.0).closed)
+        self.propagated = propagated[0]
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
             if spec.creases is not None and spec.creases.count > GROWN_FROM:
                 try:
@@ -487,9 +504,16 @@ class _Solver:
                 widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
                                              deadline=self.deadline, reach=spec.creases is None)
             sol, model = widening.solution, widening.model
-            if widening.describe():
-                sol = dataclasses.replace(sol, message=f"{sol.message}; {widening.describe()}")
-            return sol, model
+            notes = [widening.describe()]
+            if (len(propagated) > 1 and sol.success and not widening.flat
+                    and not widening.stopped):
+                raised = raise_propagated_degree(
+                    lambda n: self._raised(degree, n), propagated, solve_on, sol, model,
+                    deadline=self.deadline)
+                sol, model = raised.solution, raised.model
+                notes.append(raised.describe())
+            message = "; ".join([sol.message, *filter(None, notes)])
+            return dataclasses.replace(sol, message=message), model
         model = model_at(1.0)
         return solve_on(model, tau_start, gamma_start), model
 
