@@ -113,8 +113,9 @@ def _shape_line(result, system=None) -> str:
 def crease_table(result: Result) -> Table:
     """One row per crease of a pattern (:func:`foldopt.result.crease_rows`): its
     arc-length range, closed or open, mountain or valley, its fold angle (min / mean /
-    max, unsigned), its largest torsion and its share of the pattern's total energy.
-    A result with units shows its lengths and torsions in its length unit."""
+    max, unsigned), its largest torsion, its share of the pattern's total energy and, on
+    closed creases, how far its folded curve misses closing (``seam gap``). A result with
+    units shows its lengths and torsions in its length unit."""
     from foldopt.result import crease_rows, in_physical_units, length_unit
 
     result = in_physical_units(result)
@@ -122,17 +123,20 @@ def crease_table(result: Result) -> Table:
     title = f"creases (s in {unit}, tau in 1/{unit})" if unit else "creases"
     table = Table(show_header=True, header_style="bold", box=None, pad_edge=False,
                   title=title, title_justify="left")
-    for name, justify in (("crease", "right"), ("s", "left"), ("closed", "left"),
-                          ("M/V", "left"), ("gamma min", "right"), ("mean", "right"),
-                          ("max (rad)", "right"), ("|tau| max", "right"),
-                          ("E share", "right")):
+    columns = [("crease", "right"), ("s", "left"), ("closed", "left"), ("M/V", "left"),
+               ("gamma min", "right"), ("mean", "right"), ("max (rad)", "right"),
+               ("|tau| max", "right"), ("E share", "right")]
+    if result.closed:
+        columns.append(("seam gap", "right"))
+    for name, justify in columns:
         table.add_column(name, justify=justify, no_wrap=True)
     for r in crease_rows(result):
         table.add_row(str(r["index"]), f"{r['s0']:.4g}..{r['s1']:.4g}",
                       "yes" if r["closed"] else "no", r["assignment"],
                       f"{r['gamma_min']:.4g}", f"{r['gamma_mean']:.4g}",
                       f"{r['gamma_max']:.4g}", f"{r['tau_max_abs']:.3g}",
-                      f"{100 * r['share']:.1f} %")
+                      f"{100 * r['share']:.1f} %",
+                      *((f"{r['seam_gap']:.1e}",) if result.closed else ()))
     return table
 
 

@@ -35,7 +35,13 @@ def printable(text: str) -> str:
 
 class _Console(Console):
     """A rich console that wraps only on a terminal (see the module's docstring) and
-    prints control characters escaped (:func:`printable`)."""
+    prints control characters escaped (:func:`printable`); into a file or a pipe its
+    tables are as wide as they need (a terminal's are cut to fit it)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if not self.is_terminal:
+            self.width = 1000
 
     def print(self, *objects, **kwargs) -> None:  # type: ignore[override]
         if not self.is_terminal:

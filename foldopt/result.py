@@ -277,18 +277,24 @@ def crease_rows(result: Result) -> list[dict[str, Any]]:
     """One row per crease of a pattern (``foldopt info`` and the report page): ``index``,
     arc-length range ``s0``, ``s1``, ``closed``, ``assignment`` (M/V), the unsigned fold
     angle's ``gamma_min``, ``gamma_mean`` (arc-length mean) and ``gamma_max``,
-    ``tau_max_abs`` and ``share``, its part of the pattern's total energy
-    (``CreaseResult.solution.energy``; NaN when the total is 0)."""
+    ``tau_max_abs``, ``share``, its part of the pattern's total energy
+    (``CreaseResult.solution.energy``; NaN when the total is 0), and ``seam_gap``: on a
+    closed crease the distance between the two ends of its folded 3-D curve
+    (``crease_xyz``), 0 for a fold that closes (crease 0 closes by a constraint of the
+    solve, a later circle only as well as its series follows the strip before it,
+    ``docs/multi-crease.md``); NaN on an open crease."""
     total = result.energy.total
     rows = []
     for c in pattern_creases(result):
-        s = c.solution.fields.s
+        f = c.solution.fields
         shape = c.shape()
         rows.append({
-            "index": c.index, "s0": float(s[0]), "s1": float(s[-1]),
+            "index": c.index, "s0": float(f.s[0]), "s1": float(f.s[-1]),
             "closed": bool(result.closed), "assignment": c.assignment,
             **{k: shape[k] for k in ("gamma_min", "gamma_mean", "gamma_max", "tau_max_abs")},
             "share": c.solution.energy.total / total if total else float("nan"),
+            "seam_gap": (float(np.linalg.norm(f.crease_xyz[-1] - f.crease_xyz[0]))
+                         if result.closed else float("nan")),
         })
     return rows
 

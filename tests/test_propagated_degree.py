@@ -201,3 +201,31 @@ def test_a_hat_keeps_the_degree_it_says_and_its_circles_close_no_worse(hat3):
     assert gaps == sorted(gaps, reverse=True) and len(set(gaps)) == len(gaps)
     assert max(solved.model.seam_gaps(solved.solution.evaluation)) == pytest.approx(
         gaps[-1], rel=0.06)  # printed to 2 digits
+
+
+def test_info_and_the_page_show_each_circles_seam_gap(hat3, tmp_path):
+    """``crease_rows`` gives each circle's seam gap (the result's curve, as above); ``foldopt
+    info`` prints it as a last column of a closed pattern's table, whole even into a pipe
+    80 columns wide, and the page's table has it too. An open pattern has no such column
+    (``tests/test_multi_crease_edge.py``: its last column is the energy share)."""
+    from typer.testing import CliRunner
+
+    from foldopt.cli import app
+    from foldopt.report.result_page import crease_table
+    from foldopt.result import crease_rows
+    from foldopt.store import write_result
+
+    solved, result = hat3
+    rows = crease_rows(result)
+    np.testing.assert_allclose([r["seam_gap"] for r in rows],
+                               solved.model.seam_gaps(solved.solution.evaluation), atol=1e-6)
+    path = tmp_path / "hat3.h5"
+    write_result(result, path)
+    out = CliRunner().invoke(app, ["info", str(path)], terminal_width=80)
+    assert out.exit_code == 0, out.output
+    header = next(line for line in out.output.splitlines() if "M/V" in line)
+    assert header.split()[-2:] == ["seam", "gap"]
+    printed = [float(line.split()[-1]) for line in out.output.splitlines()
+               if line.split()[:1] in (["0"], ["1"], ["2"])]
+    np.testing.assert_allclose(printed, [r["seam_gap"] for r in rows], rtol=0.06, atol=1e-9)
+    assert "seam gap" in crease_table(result)

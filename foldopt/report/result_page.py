@@ -160,16 +160,21 @@ def _reduction_note(result: Result) -> str:
 
 
 def crease_table(result: Result, units: PageUnits = MODEL) -> str:
-    """The creases of a pattern, one row each (:func:`foldopt.result.crease_rows`)."""
+    """The creases of a pattern, one row each (:func:`foldopt.result.crease_rows`); a
+    closed pattern's with how far each circle misses closing (its seam gap)."""
+    closed = result.closed
     head = ("crease", "s" + units.suffix(LENGTH), "M/V", "γ min (°)", "γ mean (°)",
-            "γ max (°)", "|τ| max" + units.suffix(PER_LENGTH), "energy share")
+            "γ max (°)", "|τ| max" + units.suffix(PER_LENGTH), "energy share",
+            *(("seam gap" + units.suffix(LENGTH),) if closed else ()))
     body = "".join(
         f'<tr><td class="num">{r["index"]}</td><td>{r["s0"]:.4g}\u00a0…\u00a0{r["s1"]:.4g}</td>'
         f'<td>{esc(r["assignment"])}</td>'
         + "".join(f'<td class="num">{math.degrees(r[k]):.2f}</td>'
                   for k in ("gamma_min", "gamma_mean", "gamma_max"))
         + f'<td class="num">{r["tau_max_abs"]:.3g}</td>'
-        f'<td class="num">{100 * r["share"]:.1f} %</td></tr>'
+        f'<td class="num">{100 * r["share"]:.1f} %</td>'
+        + (f'<td class="num">{r["seam_gap"]:.1e}</td>' if closed else "")
+        + "</tr>"
         for r in crease_rows(result))
     num = ' class="num"'
     cells = "".join(f"<th{num if i >= 3 else ''}>{esc(h)}</th>" for i, h in enumerate(head))
