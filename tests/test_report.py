@@ -559,8 +559,12 @@ def test_header_explains_the_reduction_of_a_closed_crease(real_small_result, clo
 
     r = dataclasses.replace(real_small_result, closed=closed)
     html = header_html(r, Path("x.h5")) + energy_table(r)
-    assert ("the planar-uniform fold does not close, and is a reference only" in html) == closed
+    caveat = "the planar-uniform fold does not close, and is a reference only"
+    assert html.count(caveat) == (2 if closed else 0)  # the note and the card's tooltip
     assert ('class="note"' in html) == closed and ("title=" in html) == closed
+    # the energy table's reduction points to the note (its asterisk) rather than repeat it
+    assert ("(Badger 2019 eq. 21) *." in energy_table(r)) == closed
+    assert caveat not in energy_table(r)
 
 
 def test_spec_box_wraps_long_lines():

@@ -196,9 +196,8 @@ def energy_table(result: Result, units: PageUnits = MODEL) -> str:
     return (f'<table><tr><th>energy</th><th class="num">solution{unit}</th>'
             f'<th class="num">planar-uniform{unit}</th></tr>{rows}</table>'
             f"<p>Reduction against the planar-uniform fold: <b>{100 * result.reduction:.2f} %</b>"
-            " (Badger 2019 eq. 21)."
-            + (f" {esc(result.reduction_note[0].upper() + result.reduction_note[1:])}."
-               if result.reduction_note else "") + "</p>")
+            " (Badger 2019 eq. 21)"  # its caveat is the header's note, marked *
+            + (" *" if result.reduction_note else "") + ".</p>")
 
 
 def optimizer_table(result: Result) -> str:
