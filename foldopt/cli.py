@@ -122,7 +122,7 @@ def crease_table(result: Result) -> Table:
     unit = length_unit(result)
     title = f"creases (s in {unit}, tau in 1/{unit})" if unit else "creases"
     table = Table(show_header=True, header_style="bold", box=None, pad_edge=False,
-                  title=title, title_justify="left")
+                  title=title, title_justify="left", collapse_padding=True)
     columns = [("crease", "right"), ("s", "left"), ("closed", "left"), ("M/V", "left"),
                ("gamma min", "right"), ("mean", "right"), ("max (rad)", "right"),
                ("|tau| max", "right"), ("E share", "right")]

@@ -18,7 +18,7 @@ import re
 from pathlib import Path
 
 import typer
-from rich.console import Console
+from rich.console import Console, ConsoleDimensions
 from rich.markup import escape
 from typer.core import TyperGroup
 
@@ -36,12 +36,22 @@ def printable(text: str) -> str:
 class _Console(Console):
     """A rich console that wraps only on a terminal (see the module's docstring) and
     prints control characters escaped (:func:`printable`); into a file or a pipe its
-    tables are as wide as they need (a terminal's are cut to fit it)."""
+    tables are as wide as they need (a terminal's, or ``COLUMNS``', are cut to fit),
+    decided at every print: the same console writes to a terminal and to a test's pipe."""
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
-        if not self.is_terminal:
-            self.width = 1000
+    #: the width of a file or a pipe (no ``COLUMNS`` set): wider than any table here
+    UNBOUNDED = 1000
+
+    @property
+    def size(self) -> ConsoleDimensions:
+        size = Console.size.fget(self)
+        if self.is_terminal or self._width is not None or "COLUMNS" in self._environ:
+            return size
+        return ConsoleDimensions(self.UNBOUNDED, size.height)
+
+    @size.setter
+    def size(self, new_size: tuple[int, int]) -> None:
+        Console.size.fset(self, new_size)
 
     def print(self, *objects, **kwargs) -> None:  # type: ignore[override]
         if not self.is_terminal:

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from foldopt.crease import SheetError
 from foldopt.energy import GAMMA_MARGIN, EnergyModel
 from foldopt.optimize import InfeasibleStartError, Solution
 
@@ -449,12 +450,15 @@ def raise_propagated_degree(
     (``docs/dev/propagation.md``) the fold's start at the next degree is infeasible, or
     its circles close worse. The raising stops at the first degree whose start is
     infeasible (``upsilon_exit <= 0``: its series put an edge of regression into a
-    strip), whose solve does not converge, or whose circles close no better, and when
-    the time limit (``deadline`` on ``clock``) comes.
+    strip), or too few rulings reach a circle for its series, whose solve does not
+    converge, or whose circles close no better, and when the time limit (``deadline``
+    on ``clock``) comes. The fold kept reports the iterations, evaluations and seconds
+    of every solve (``solution``'s and the steps').
     """
     clock = time.perf_counter if clock is None else clock
     gaps = [float(np.nanmax(model.seam_gaps(solution.evaluation)))]
     kept, stop = (solution, model), ""
+    spent = [solution.iterations, solution.evaluations, solution.seconds]
     for degree in degrees[1:]:
         if deadline is not None and clock() >= deadline:
             stop = f"the time limit came before degree {degree}"
@@ -467,6 +471,11 @@ def raise_propagated_degree(
             where = str(exc).split("infeasible: ", 1)[-1].split(";")[0]
             stop = f"at degree {degree} that fold is infeasible: {where}"
             break
+        except SheetError as exc:  # too few rulings reach a circle for that series
+            stop = f"at degree {degree} the pattern cannot be solved: {exc}"
+            break
+        spent = [a + b for a, b in zip(spent, (step.iterations, step.evaluations,
+                                                step.seconds), strict=True)]
         if not step.success or _timed_out(step):
             stop = f"at degree {degree} the solve did not converge ({step.message})"
             break
@@ -476,4 +485,6 @@ def raise_propagated_degree(
             break
         gaps.append(gap)
         kept = (step, nxt)
-    return Raised(kept[0], kept[1], tuple(degrees), tuple(gaps), len(gaps), stop)
+    fold = dataclasses.replace(kept[0], iterations=spent[0], evaluations=spent[1],
+                               seconds=spent[2])  # every step's, as the solve's
+    return Raised(fold, kept[1], tuple(degrees), tuple(gaps), len(gaps), stop)

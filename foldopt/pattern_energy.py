@@ -22,6 +22,7 @@ Exact gradients by the chain rule through the propagation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -76,6 +77,8 @@ def propagated_degrees(degree: int, nodes: int, closed: bool) -> list[int]:
     """The propagated degrees a pattern is solved at, in order: one, the full
     :func:`propagated_degree`, for an open pattern; for a closed one from
     :data:`PROPAGATED_FIRST` times crease 0's degree up to the full one
+    in steps of :data:`PROPAGATED_STEP` times it (both rounded up; a last step shorter
+    than half of one is left out) up to the full one
     (:func:`foldopt.continuation.raise_propagated_degree` keeps the highest whose circles
     close better than the one before).
 
@@ -88,9 +91,11 @@ def propagated_degrees(degree: int, nodes: int, closed: bool) -> list[int]:
     full = propagated_degree(degree, nodes, closed)
     if not closed:
         return [full]
-    first = min(full, max(degree, round(PROPAGATED_FIRST * degree)))
-    step = max(1, round(PROPAGATED_STEP * degree))
-    return [*range(first, full, step), full]
+    first = min(full, max(degree, math.ceil(PROPAGATED_FIRST * degree)))
+    step = max(1, math.ceil(PROPAGATED_STEP * degree))
+    # no step shorter than half of one to the full degree
+    return [*(n for n in range(first, full, step) if n == first or full - n >= step / 2),
+            full]
 
 
 #: The smoothness penalty of a propagated closed crease's fit (:func:`smoothing_penalty`):

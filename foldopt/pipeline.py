@@ -21,7 +21,12 @@ import scipy
 from foldopt import __version__
 from foldopt.basis import Basis, FourierBasis, LegendreBasis
 from foldopt.closure import Closure, NoClosedFoldError, closed_start
-from foldopt.continuation import raise_propagated_degree, solve_by_growing, solve_by_widening
+from foldopt.continuation import (
+    Widening,
+    raise_propagated_degree,
+    solve_by_growing,
+    solve_by_widening,
+)
 from foldopt.conventions import SIDES, SIGMAS
 from foldopt.convergence import Comparable, DegreeStudy, agree, degree_sequence
 from foldopt.crease import FlatCrease, Sheet
@@ -367,6 +372,47 @@ def pattern_configurations(model: PatternModel, sol: Solution, grid_points: int
     return out
 
 
+def _widen_rungs(widen: Callable[[int | None], Widening], rungs: list[int | None],
+                 deadline: float) -> tuple[Widening, str]:
+    """``widen(rungs[0])``: the fold at a pattern's lowest propagated degree. Where it
+    gives no converged fold of the whole pattern (and is not flat) and there is time
+    (``deadline`` on ``time.perf_counter``), ``widen`` at the full degree from the same
+    start, as foldopt solved before it raised the degree, kept where that converges on
+    the whole pattern or the lowest degree gave no fold at all. Also what the message
+    says of the degree ("" for the lowest one where it converged: it is raised after,
+    and :class:`~foldopt.continuation.Raised` says it)."""
+    if len(rungs) == 1:
+        return widen(rungs[0]), ""
+    low, low_error = None, None
+    try:
+        low = widen(rungs[0])
+    except InfeasibleStartError as exc:
+        low_error = exc
+    if low is not None and (_whole(low) or low.flat):  # flat: nothing folds at any
+        return low, ""
+    said = f"the later circles' series of degree {rungs[0]}"
+    if time.perf_counter() >= deadline:
+        if low is None:
+            raise low_error
+        return low, said
+    why = (str(low_error) if low is None else low.solution.message).split(";")[0]
+    try:
+        full = widen(rungs[-1])
+    except InfeasibleStartError:
+        if low is None:
+            raise low_error from None
+        return low, said
+    if _whole(full) or low is None:
+        return full, (f"the later circles' series of degree {rungs[-1]} (at degree "
+                      f"{rungs[0]}: {why})")
+    return low, said
+
+
+def _whole(widening: Widening) -> bool:
+    """A converged fold of the whole pattern on the full sheet (not flat, not stopped)."""
+    return bool(widening.solution.success and not widening.flat and not widening.stopped)
+
+
 def _pad(coeffs: np.ndarray, size: int) -> np.ndarray:
     out = np.zeros(size)
     n = min(size, coeffs.size)
@@ -382,9 +428,6 @@ class _Solver:
         self.spec, self.sheet, self.callback = spec, sheet, callback
         self.deadline = time.perf_counter() + spec.solver.time_limit  # for all the solves
         self._patterns: dict[tuple[float, int | None, float], Pattern] = {}
-        #: the degree of a pattern's later creases' series in the models being built
-        #: (``None``: :func:`~foldopt.pattern_energy.propagated_degree`'s)
-        self.propagated: int | None = None
 
     def pattern(self, scale: float = 1.0, count: int | None = None,
                 last: float = 1.0) -> Pattern:
@@ -397,9 +440,10 @@ class _Solver:
                                                 last=last)
         return self._patterns[key]
 
-    def _models(self, degree: int):
+    def _models(self, degree: int, propagated: int | None = None):
         """The basis, ``model_at(scale)`` and the crease and sheet that closure and the
-        rotation gauge see (crease 0 of a pattern)."""
+        rotation gauge see (crease 0 of a pattern); a pattern's later creases' series of
+        degree ``propagated`` (``None``: :func:`~foldopt.pattern_energy.propagated_degree`'s)."""
         spec, sheet = self.spec, self.sheet
         uniform = spec.fold.mode == "uniform"
         if spec.creases is None:
@@ -426,17 +470,9 @@ class _Solver:
                 count = None
             return PatternModel(self.pattern(scale, count, last), degree=degree,
                                 nodes=spec.basis.nodes, crease_energy=not uniform,
-                                propagated=self.propagated)
+                                propagated=propagated)
 
         return basis, pattern_at, first.sheets[0]
-
-    def _raised(self, degree: int, propagated: int) -> PatternModel:
-        """The whole pattern's model with its later creases' series of degree
-        ``propagated`` (:func:`~foldopt.continuation.raise_propagated_degree`)."""
-        self.propagated = propagated
-        return PatternModel(self.pattern(1.0), degree=degree, nodes=self.spec.basis.nodes,
-                            crease_energy=self.spec.fold.mode != "uniform",
-                            propagated=propagated)
 
     def at(self, degree: int, start: tuple[np.ndarray, np.ndarray] | None,
            warm: Mapping[str, Sequence[float]] | None) -> tuple[Solution, EnergyModel]:
@@ -482,36 +518,38 @@ class _Solver:
                          start_margin=start_margin, reach=reach_of(model) if reach else None,
                          time_limit=max(0.0, self.deadline - time.perf_counter()))
 
-        propagated = [None]
-        if spec.creases is not None and spec.fold.mode != "fixed":
-            propagated = propagated_degrees(degree, spec.basis.nodes,
-                                            self.pattern(1.0).closed)
-        self.propagated = propagated[0]
         if (closure is not None or spec.creases is not None) and spec.fold.mode != "fixed":
-            if spec.creases is not None and spec.creases.count > GROWN_FROM:
-                try:
-                    widening = solve_by_growing(lambda m, f, last: model_at(f, m, last),
+            rungs: list[int | None] = [None]
+            if spec.creases is not None:
+                rungs = list(propagated_degrees(degree, spec.basis.nodes,
+                                                self.pattern(1.0).closed))
+
+            def widen(rung: int | None) -> Widening:
+                model_at = self._models(degree, rung)[1]
+                if spec.creases is not None and spec.creases.count > GROWN_FROM:
+                    try:
+                        return solve_by_growing(lambda m, f, last: model_at(f, m, last),
                                                 spec.creases.count, solve_on, tau_start,
                                                 gamma_start, first=GROWN_FROM,
                                                 deadline=self.deadline)
-                except InfeasibleStartError as grown:  # the whole pattern narrowed instead
-                    try:
-                        widening = solve_by_widening(model_at, solve_on, tau_start,
+                    except InfeasibleStartError as grown:  # the whole pattern narrowed
+                        try:
+                            return solve_by_widening(model_at, solve_on, tau_start,
                                                      gamma_start, deadline=self.deadline)
-                    except InfeasibleStartError:
-                        raise grown from None
-            else:
-                widening = solve_by_widening(model_at, solve_on, tau_start, gamma_start,
-                                             deadline=self.deadline, reach=spec.creases is None)
+                        except InfeasibleStartError:
+                            raise grown from None
+                return solve_by_widening(model_at, solve_on, tau_start, gamma_start,
+                                         deadline=self.deadline, reach=spec.creases is None)
+
+            widening, note = _widen_rungs(widen, rungs, self.deadline)
             sol, model = widening.solution, widening.model
-            notes = [widening.describe()]
-            if (len(propagated) > 1 and sol.success and not widening.flat
-                    and not widening.stopped):
+            notes = [widening.describe(), note]
+            if _whole(widening) and len(rungs) > 1 and model.propagated == rungs[0]:
                 raised = raise_propagated_degree(
-                    lambda n: self._raised(degree, n), propagated, solve_on, sol, model,
+                    lambda n: self._models(degree, n)[1](1.0), rungs, solve_on, sol, model,
                     deadline=self.deadline)
                 sol, model = raised.solution, raised.model
-                notes.append(raised.describe())
+                notes[1] = raised.describe()
             message = "; ".join([sol.message, *filter(None, notes)])
             return dataclasses.replace(sol, message=message), model
         model = model_at(1.0)
@@ -551,6 +589,8 @@ def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool
             break
         if not sol.success or sol.message.startswith("time limit"):
             break  # a degree that did not converge is no basis for the next
+        if time.perf_counter() >= solver.deadline:
+            break  # the time limit came with this degree's fold (a pattern's raising)
     if len(solved) < 2:
         return solved[-1], None
     # auto and converged, or fixed and checked: the lower degree of the last pair,

@@ -16,7 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from foldopt.continuation import raise_propagated_degree
+from foldopt import pipeline
+from foldopt.continuation import Widening, raise_propagated_degree
+from foldopt.crease import SheetError
 from foldopt.optimize import InfeasibleStartError, Solution
 from foldopt.pattern_energy import propagated_degree, propagated_degrees
 from foldopt.pipeline import result_of, solve_spec
@@ -25,12 +27,15 @@ from foldopt.spec import parse_spec
 
 
 def test_a_closed_pattern_is_solved_from_two_and_a_half_times_the_degree_up():
-    """Closed: from 2.5 x crease 0's degree in steps of half of it to the full degree (4 x,
-    or what the fit points allow); open: the full degree only."""
+    """Closed: from 2.5 x crease 0's degree in steps of half of it (both rounded up) to the
+    full degree (4 x, or what the fit points allow), with no last step shorter than half
+    of one; open: the full degree only."""
     assert propagated_degrees(6, 64, True) == [15, 18, 21, 24]
     assert propagated_degrees(6, 32, True) == [15]  # 32 nodes allow 15 at most
     assert propagated_degrees(4, 32, True) == [10, 12, 14, 15]
     assert propagated_degrees(2, 16, True) == [5, 6, 7]
+    assert propagated_degrees(5, 64, True) == [13, 16, 20]  # not 19: one short of 20
+    assert propagated_degrees(10, 64, True) == [25, 31]
     assert propagated_degrees(6, 64, False) == [propagated_degree(6, 64, False)] == [24]
     for degree, nodes in ((2, 16), (4, 24), (6, 64), (8, 64)):
         ladder = propagated_degrees(degree, nodes, True)
@@ -75,6 +80,9 @@ def _solve_on(ends: dict[int, float | str], starts: list):
                 "the starting fold is infeasible: on crease 4's right side the ruling at "
                 "s = 0.7 reaches its edge of regression inside the sheet (upsilon_exit = "
                 "-2 < margin 1e-06); start from another fold, or narrow that strip")
+        if end == "too few":
+            raise SheetError("creases 3 and 4: only 40 of the 256 rulings of crease 3 that "
+                             "carry its fold reach crease 4 (its series needs 41)")
         if isinstance(end, str):
             return _fold(model, 1.0, end)
         return _fold(model, end)
@@ -97,6 +105,7 @@ def test_the_degree_is_raised_while_the_circles_close_better():
     assert [s[:2] for s in starts] == [(18, 15.0), (21, 18.0), (24, 21.0)]
     assert all(s[2] == pytest.approx(1e-6) for s in starts)
     assert raised.gaps == (5e-3, 3e-3, 1.5e-3, 7e-4)
+    assert raised.solution.iterations == 4 and raised.solution.evaluations == 4  # all
     assert raised.describe() == ("the later circles' series raised from degree 15 to 24 "
                                  "(their largest seam gap 5.0e-03, 3.0e-03, 1.5e-03, "
                                  "7.0e-04)")
@@ -124,6 +133,10 @@ def test_the_raising_stops_at_an_infeasible_start_or_a_failed_solve():
     assert raised.stop == ("at degree 21 that fold is infeasible: on crease 4's right side "
                            "the ruling at s = 0.7 reaches its edge of regression inside the "
                            "sheet (upsilon_exit = -2 < margin 1e-06)")
+    raised, _ = _raise({18: 3e-3, 21: "too few", 24: 1e-5})
+    assert raised.model.degree == 18
+    assert raised.stop.startswith("at degree 21 the pattern cannot be solved: creases 3 and "
+                                  "4: only 40 of the 256 rulings")
     for message in ("Iteration limit reached", "time limit reached (solver.time_limit)"):
         raised, _ = _raise({18: message, 21: 1e-4, 24: 1e-5})
         assert raised.model.degree == 15
@@ -142,6 +155,83 @@ def test_the_raising_stops_at_the_time_limit():
     assert [s[0] for s in starts] == [18, 21]  # looked at 1 and 2 s; at 3 s it stops
     assert raised.model.degree == 21
     assert raised.stop == "the time limit came before degree 24"
+
+
+# --- the lowest degree first, the full one where it fails ---------------------------
+
+def _widening(outcome: str, degree: int) -> Widening:
+    """A stand-in widening at ``degree``: "whole" (converged on the whole pattern),
+    "failed" (not converged), "stopped" (short of the whole pattern) or "flat"."""
+    fold = _fold(_Model(degree), 1e-3, "Optimization terminated successfully"
+                 if outcome in ("whole", "flat", "stopped") else "Iteration limit reached")
+    return Widening(fold, _Model(degree), (1.0,), flat=outcome == "flat",
+                    stopped=outcome == "stopped")
+
+
+def _widen(outcomes: dict[int, str], tried: list[int]):
+    def widen(rung: int) -> Widening:
+        tried.append(rung)
+        if outcomes[rung] == "infeasible":
+            raise InfeasibleStartError(f"the starting fold is infeasible at {rung}; more")
+        return _widening(outcomes[rung], rung)
+    return widen
+
+
+@pytest.mark.parametrize("low, full, tried, kept, note", [
+    ("whole", "whole", [15], 15, ""),  # raised after: Raised says the degree
+    ("flat", "whole", [15], 15, ""),  # nothing folds at any degree
+    ("infeasible", "whole", [15, 24], 24, "the later circles' series of degree 24 (at "
+     "degree 15: the starting fold is infeasible at 15)"),
+    ("failed", "whole", [15, 24], 24, "the later circles' series of degree 24 (at "
+     "degree 15: Iteration limit reached)"),
+    ("stopped", "failed", [15, 24], 15, "the later circles' series of degree 15"),
+    ("failed", "infeasible", [15, 24], 15, "the later circles' series of degree 15"),
+    ("infeasible", "failed", [15, 24], 24, "the later circles' series of degree 24 (at "
+     "degree 15: the starting fold is infeasible at 15)"),
+])
+def test_where_the_lowest_degree_gives_no_fold_the_full_degree_is_solved(low, full, tried,
+                                                                         kept, note):
+    """As before the degree was raised, the full degree from the spec's start: kept where
+    it converges on the whole pattern, or where the lowest gave no fold at all."""
+    seen: list[int] = []
+    widening, said = pipeline._widen_rungs(_widen({15: low, 24: full}, seen),
+                                           [15, 18, 21, 24], deadline=float("inf"))
+    assert seen == tried and widening.model.degree == kept and said == note
+
+
+def test_without_time_or_a_fold_at_either_degree():
+    """No time left: the lowest degree's outcome, not the full degree tried; no fold at
+    either: the lowest degree's refusal. One degree (open patterns): it alone."""
+    seen: list[int] = []
+    widening, said = pipeline._widen_rungs(_widen({15: "failed", 24: "whole"}, seen),
+                                           [15, 24], deadline=0.0)
+    assert seen == [15] and widening.model.degree == 15
+    assert said == "the later circles' series of degree 15"
+    with pytest.raises(InfeasibleStartError, match="infeasible at 15"):
+        pipeline._widen_rungs(_widen({15: "infeasible", 24: "infeasible"}, []), [15, 24],
+                              deadline=float("inf"))
+    seen = []
+    widening, said = pipeline._widen_rungs(_widen({24: "failed"}, seen), [24],
+                                           deadline=float("inf"))
+    assert seen == [24] and said == ""
+
+
+def test_an_open_pattern_keeps_the_one_full_degree():
+    """The 3-crease pleat of conftest (open arcs): its later creases' series have the
+    full degree, solved once, and the message says nothing of raising it."""
+    from conftest import PLEAT
+
+    spec = parse_spec(PLEAT)
+    solved = solve_spec(spec)
+    assert solved.model.propagated == propagated_degree(spec.basis.degree, spec.basis.nodes,
+                                                        False)
+    assert "later circles" not in solved.solution.message
+    from foldopt.report.result_page import crease_table
+    from foldopt.result import crease_rows
+
+    result = result_of(spec, solved)
+    assert "seam gap" not in crease_table(result)
+    assert all(np.isnan(r["seam_gap"]) for r in crease_rows(result))
 
 
 # --- on a real hat -------------------------------------------------------------------
@@ -194,6 +284,9 @@ def test_a_hat_keeps_the_degree_it_says_and_its_circles_close_no_worse(hat3):
     assert kept in (10, 12, 14, 15)
     said = (f"raised from degree 10 to {kept}" if kept > 10 else "series of degree 10")
     assert said in message
+    # regression guard, the code's own output (2026-12-17, `solve_spec(parse_spec(
+    # _hat(3)))`): raised all the way, largest seam gaps 5.0e-2, 2.4e-2, 1.2e-2, 9.3e-3
+    assert kept == 15 and "(their largest seam gap 5.0e-02, 2.4e-02, 1.2e-02, 9.3e-03)" in message
     sizes = [m.basis.size for m in solved.model.models]
     assert sizes == [2 * 4 + 1] + [2 * kept + 1] * 2
     assert crossed_rulings(result) == []
@@ -203,7 +296,7 @@ def test_a_hat_keeps_the_degree_it_says_and_its_circles_close_no_worse(hat3):
         gaps[-1], rel=0.06)  # printed to 2 digits
 
 
-def test_info_and_the_page_show_each_circles_seam_gap(hat3, tmp_path):
+def test_info_and_the_page_show_each_circles_seam_gap(hat3, tmp_path, monkeypatch):
     """``crease_rows`` gives each circle's seam gap (the result's curve, as above); ``foldopt
     info`` prints it as a last column of a closed pattern's table, whole even into a pipe
     80 columns wide, and the page's table has it too. An open pattern has no such column
@@ -221,6 +314,7 @@ def test_info_and_the_page_show_each_circles_seam_gap(hat3, tmp_path):
                                solved.model.seam_gaps(solved.solution.evaluation), atol=1e-6)
     path = tmp_path / "hat3.h5"
     write_result(result, path)
+    monkeypatch.delenv("COLUMNS", raising=False)  # a pipe, as wide as the table needs
     out = CliRunner().invoke(app, ["info", str(path)], terminal_width=80)
     assert out.exit_code == 0, out.output
     header = next(line for line in out.output.splitlines() if "M/V" in line)
@@ -228,4 +322,7 @@ def test_info_and_the_page_show_each_circles_seam_gap(hat3, tmp_path):
     printed = [float(line.split()[-1]) for line in out.output.splitlines()
                if line.split()[:1] in (["0"], ["1"], ["2"])]
     np.testing.assert_allclose(printed, [r["seam_gap"] for r in rows], rtol=0.06, atol=1e-9)
-    assert "seam gap" in crease_table(result)
+    page = crease_table(result)
+    assert "seam gap" in page
+    for r in rows:
+        assert f'<td class="num">{r["seam_gap"]:.1e}</td></tr>' in page
