@@ -8,7 +8,9 @@ Every number and figure of docs/multi-crease.md comes from this script. It folds
    gamma0 = pi/2 and gamma0 at K = 50; the full run: the whole 3 x 3 grid);
 3. the Bauhaus hat of configs/bauhaus_hat.yaml (concentric circles 0.1 apart from
    radius 1, K = 100, gamma0 = pi/2) with 2 and 3 circles (--quick) or 2 to 8 circles,
-   stopping at the first count that does not converge (the full run);
+   stopping at the first count that does not converge (the full run); each converged
+   hat's checks that do not use the optimizer (seam gaps, rulings crossing) and the
+   same hat at 32 nodes; the 3-circle hat's K and gamma0; the hats' basis degree;
 4. the check of Dias & Santangelo (EPL 100, 54005, 2012): the Gaussian curvature of the
    mid-surface of concentric folds against -tau^2, computed from the 3-D creases of the
    converged solves, and the Gaussian curvature of the folded sheet itself (angle defect
@@ -38,7 +40,7 @@ from study_cases import Case, solve
 
 from foldopt.export_pattern import MV_COLORS, build_pattern_mesh
 from foldopt.plots_pattern import crease_fields_figure, pattern_figure, pattern_folded_figure
-from foldopt.result import Result, crease_rows, pattern_creases
+from foldopt.result import Result, crease_rows, crossed_rulings, pattern_creases
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "multi-crease"
@@ -355,6 +357,49 @@ def degree_table(hats: list[Case], counts: list[int], limit: float) -> None:
     save(fig, "hat_degree.png")
 
 
+def _kept_degree(result: Result) -> int:
+    """The degree of a closed pattern's later circles' series (their coefficients)."""
+    return (pattern_creases(result)[1].solution.tau_coeffs.size - 1) // 2
+
+
+def _checks(result: Result) -> tuple[str, str]:
+    """The largest seam gap (and its circle) and the number of rulings crossing."""
+    gaps = [d["seam_gap"] for d in crease_rows(result)]
+    worst = int(np.argmax(gaps))
+    return f"{gaps[worst]:.1e} ({worst})", str(len(crossed_rulings(result)))
+
+
+def hat_checks(hats: list[Case], counts: list[int], limit: float) -> None:
+    """Every converged hat's checks that do not use the optimizer (how far each circle
+    misses closing, rulings crossing between the nodes), the degree its later circles
+    kept, and the same hat at half the nodes (32): how far the quadrature is from
+    converged where the degree is the same (at 32 nodes the fit points allow 15 at
+    most)."""
+    rows = []
+    for n, c in zip(counts, hats, strict=True):
+        if not c.converged:
+            continue
+        m = hat(n, limit)
+        m["basis"] = {**m["basis"], "nodes": 32}
+        half = solve(f"hat, {n} circles, 32 nodes", m)
+        r, h = c.result, half.result
+        gap, crossed = _checks(r)
+        if half.converged:
+            gap32, crossed32 = _checks(h)
+            e32 = f"{h.energy.total:.4f}"
+            change = f"{100 * (h.energy.total / r.energy.total - 1):+.3f} %"
+        else:
+            gap32 = crossed32 = change = "-"
+            e32 = h.status if h is not None else "failed"
+        rows.append([f"{n} circles", str(_kept_degree(r)), f"{r.energy.total:.4f}", gap,
+                     crossed, f"{c.seconds:.0f}", e32, change, gap32, crossed32,
+                     f"{half.seconds:.0f}"])
+    table("hat-checks", ["case", "later circles' degree", "E total", "largest seam gap "
+                         "(circle)", "rulings crossing", "wall time (s)", "E, 32 nodes",
+                         "against 64 nodes", "largest seam gap, 32 nodes",
+                         "rulings crossing, 32 nodes", "wall time, 32 nodes (s)"], rows)
+
+
 #: the 3-circle hat's other materials: (K, gamma0) beside the shipped (100, pi/2)
 HAT_MATERIALS = [(30, "pi/2"), (300, "pi/2"), (100, "pi/3"), (100, "2*pi/3")]
 
@@ -515,6 +560,9 @@ def main(quick: bool = False, most_circles: int = 8) -> None:
             save(crease_fields_figure(c.result), f"hat_{n}_fields.png")
     angles_figure(hats, hat_labels, "Bauhaus hat (K = 100, gamma0 = pi/2): fold angle and "
                   "torsion crease by crease (converged solves)", "hat_angles.png")
+
+    print("3d. the hats' checks, and the hats at 32 nodes", flush=True)
+    hat_checks(hats, hat_counts, limit)
 
     print("3c. the 3-circle hat: K and gamma0", flush=True)
     hat_material(hats[hat_counts.index(3)] if 3 in hat_counts else None, limit)
