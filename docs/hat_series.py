@@ -1,11 +1,11 @@
 """The Bauhaus hat of 2 to 8 circles, each grown one circle at a time where its start is
 infeasible: outcome, energy, wall time, how it was reached, and two checks of the fold
 that do not use the optimizer (rulings crossing on the output grid, and how closely
-each circle's 3-D curve closes). Prints the table of ``docs/multi-crease.md`` (section
-"More circles").
+each circle's 3-D curve closes). The experiments of ``docs/dev/propagation.md``; the
+tables of ``docs/multi-crease.md`` come from ``docs/multi_crease_study.py``.
 
     python docs/hat_series.py                  # degree 6, 32 nodes: about 8 minutes
-    python docs/hat_series.py --nodes 64       # the shipped nodes: 15 minutes and more
+    python docs/hat_series.py --nodes 64       # the shipped nodes: about 7 minutes
     python docs/hat_series.py --nodes 64 --propagated-max 15 --circles 3 5 6 7 8
                                                # the outer circles' series cut at degree 15
 """

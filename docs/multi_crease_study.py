@@ -609,8 +609,10 @@ def main(quick: bool = False, most_circles: int = 8) -> None:
     table("saddle", ["fold", "mid-surface quadric: K at the centre", "fit rms",
                      "its height range", "-tau^2, mean over the creases", "-tau^2 range"],
           saddle_rows)
-    if checks:
-        dias_figure(checks)
+    if checks:  # the pleats, and the hats with the fewest and the most circles
+        hats_checked = [c for c in checks if c[0].startswith("hat")]
+        dias_figure([c for c in checks if not c[0].startswith("hat")]
+                    + [c for c in hats_checked if c in (hats_checked[0], hats_checked[-1])])
 
     write_tables()
     print(f"\nthe study took {time.perf_counter() - t_start:.0f} s "
