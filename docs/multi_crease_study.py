@@ -478,22 +478,32 @@ def material_figure(grid: dict[tuple[float, str], Case]) -> Path:
 
 
 def dias_figure(checks: list[tuple[str, dict]]) -> Path:
-    fig, axes = plt.subplots(1, len(checks), figsize=(6.5 * len(checks), 5.4), squeeze=False)
-    for ax, (lab, d) in zip(axes[0], checks, strict=True):
-        for j in range(d["K_mid"].shape[0]):
-            ax.plot(d["u"], d["K_mid"][j], color=f"C{j}",
-                    label=f"K of the mid-surface, interior midline {j + 1}")
-            ax.plot(d["u"], d["minus_tau2"][j], "--", color=f"C{j}",
-                    label=f"-tau^2 of the creases on either side of midline {j + 1}")
+    """Two panels a row; in each the mid-surface's K (solid) and -tau^2 (dashed), one
+    colour per interior midline; the line styles are explained once, below."""
+    from matplotlib.lines import Line2D
+
+    rows = (len(checks) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(13, 4.2 * rows + 0.6), squeeze=False)
+    for ax, (lab, d) in zip(axes.ravel(), checks, strict=False):  # an odd count: one spare
+        count = d["K_mid"].shape[0]
+        for j in range(count):
+            ax.plot(d["u"], d["K_mid"][j], color=f"C{j}")
+            ax.plot(d["u"], d["minus_tau2"][j], "--", color=f"C{j}")
         ax.set_xlabel("u = s / L, normalised arc length along the creases")
         ax.set_ylabel("Gaussian curvature")
-        ax.set_title(lab, fontsize=10)
+        which = ("its interior midline" if count == 1 else
+                 f"its {count} interior midlines, a colour each")
+        ax.set_title(f"{lab}: {which}", fontsize=10)
         ax.grid(alpha=0.3)
-        # below the axes: inside, it covers the curves of the hat
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14))
+    for ax in axes.ravel()[len(checks):]:
+        ax.set_visible(False)
+    styles = [Line2D([], [], color="0.2", label="K of the mid-surface"),
+              Line2D([], [], color="0.2", ls="--",
+                     label="-tau^2 of the creases on either side of the midline")]
+    fig.legend(handles=styles, loc="lower center", ncol=2, fontsize=9, frameon=False)
     fig.suptitle("Dias & Santangelo (EPL 2012): mid-surface Gaussian curvature against "
                  "-tau^2", fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     return save(fig, "dias.png")
 
 

@@ -174,9 +174,10 @@ def crease_fields_figure(result: Result) -> Figure:
     neighbouring loops line up as they do on the sheet; for circles it is the polar
     angle. (The creases of a closed pattern turn one way: foldopt refuses inflections
     there, so the turn grows monotonically.)"""
-    fig = Figure(figsize=(8, 6.5), layout="constrained")
-    ax_g, ax_t = fig.subplots(2, 1, sharex=True)
     cs = pattern_creases(result)
+    many = len(cs) > 4  # their legend beside the panels, where it covers no curve
+    fig = Figure(figsize=(9.5 if many else 8, 6.5), layout="constrained")
+    ax_g, ax_t = fig.subplots(2, 1, sharex=True)
     around = bool(result.closed)
     for c in cs:
         f = c.solution.fields
@@ -198,7 +199,11 @@ def crease_fields_figure(result: Result) -> Figure:
         ax_t.set_xlabel(_s_label(result) + ", each crease along its own arc length")
     for ax in (ax_g, ax_t):
         ax.grid(True, alpha=0.3)
-    ax_g.legend(fontsize="small", ncol=2 if len(cs) > 4 else 1)
+    if many:
+        fig.legend(*ax_g.get_legend_handles_labels(), loc="outside right upper",
+                   fontsize="small")
+    else:
+        ax_g.legend(fontsize="small")
     lo, hi = ax_g.get_ylim()
     if hi - lo < 2.0:  # a near-constant fold angle: a readable range, not noise
         mid = 0.5 * (lo + hi)
