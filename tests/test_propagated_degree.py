@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from test_pattern_growth import _hat as _shipped_hat
 
 from foldopt import pipeline
 from foldopt.continuation import Widening, raise_propagated_degree
@@ -237,18 +238,12 @@ def test_an_open_pattern_keeps_the_one_full_degree():
 # --- on a real hat -------------------------------------------------------------------
 
 def _hat(count: int) -> dict:
-    """configs/bauhaus_hat.yaml with ``count`` circles at degree 4, 32 nodes: propagated
-    degrees 10, 12, 14, 15."""
-    return {
-        "name": f"hat{count}",
-        "crease": {"kappa_g": 1, "s": [0, "2*pi"], "closed": True},
-        "sheet": {"width_left": 0.1, "width_right": 0.05},
-        "creases": {"count": count, "family": "concentric", "spacing": 0.1},
-        "material": {"K": 100, "gamma0": "pi/2"},
-        "fold": {"mode": "natural", "lobes": 2},
-        "basis": {"degree": 4, "nodes": 32},
-        "solver": {"grid_points": 241},
-    }
+    """configs/bauhaus_hat.yaml with ``count`` circles (``tests/test_pattern_growth.py``)
+    at degree 4, 32 nodes: propagated degrees 10, 12, 14, 15."""
+    spec = _shipped_hat(count)
+    spec["basis"] = {"degree": 4, "nodes": 32}
+    spec["solver"] = {"grid_points": 241}
+    return spec
 
 
 @pytest.fixture(scope="module")
