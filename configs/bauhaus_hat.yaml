@@ -4,7 +4,7 @@
 # 0.1 apart, with a band 0.1 wide inside the first and 0.05 outside the last.
 # The solve starts from a saddle; where that start is infeasible on the whole
 # pattern it is grown circle by circle (the optimizer message says how). It
-# converges in about 1-2 min on 2 busy cores; with creases.count=5 in about 6 min.
+# converges in about 1 min here; with creases.count=8 in about 2 min.
 name: bauhaus_hat
 crease:
   kappa_g: 1            # the innermost circle, radius 1 ...

@@ -425,10 +425,13 @@ class Raised:
     def describe(self) -> str:
         kept = self.degrees[self.kept - 1]
         gaps = ", ".join(f"{g:.1e}" for g in self.gaps[:self.kept])
-        said = (f"the later circles' series of degree {kept}" if self.kept == 1 else
-                f"the later circles' series raised from degree {self.degrees[0]} to "
-                f"{kept}")
-        out = f"{said} (their largest seam gap {gaps})"
+        if self.kept == 1:
+            out = (f"the later circles' series of degree {kept} (the circles' largest "
+                   f"seam gap {gaps})")
+        else:
+            at = ", ".join(str(d) for d in self.degrees[:self.kept])
+            out = (f"the later circles' series raised from degree {self.degrees[0]} to "
+                   f"{kept} (the circles' largest seam gap at degree {at}: {gaps})")
         return f"{out}; {self.stop}" if self.stop else out
 
 

@@ -108,8 +108,8 @@ def test_the_degree_is_raised_while_the_circles_close_better():
     assert raised.gaps == (5e-3, 3e-3, 1.5e-3, 7e-4)
     assert raised.solution.iterations == 4 and raised.solution.evaluations == 4  # all
     assert raised.describe() == ("the later circles' series raised from degree 15 to 24 "
-                                 "(their largest seam gap 5.0e-03, 3.0e-03, 1.5e-03, "
-                                 "7.0e-04)")
+                                 "(the circles' largest seam gap at degree 15, 18, 21, 24: "
+                                 "5.0e-03, 3.0e-03, 1.5e-03, 7.0e-04)")
 
 
 def test_the_raising_stops_where_the_circles_close_no_better():
@@ -120,8 +120,8 @@ def test_the_raising_stops_where_the_circles_close_no_better():
     assert raised.solution.tau_coeffs[0] == 15.0
     assert [s[0] for s in starts] == [18]
     assert raised.stop == "at degree 18 the circles close no better (2.4e-03)"
-    assert raised.describe().startswith("the later circles' series of degree 15 (their "
-                                        "largest seam gap 1.7e-03); at degree 18")
+    assert raised.describe().startswith("the later circles' series of degree 15 (the "
+                                        "circles' largest seam gap 1.7e-03); at degree 18")
     equal, _ = _raise({18: 3e-3, 21: 3e-3, 24: 1e-5})
     assert equal.model.degree == 18
 
@@ -281,11 +281,13 @@ def test_a_hat_keeps_the_degree_it_says_and_its_circles_close_no_worse(hat3):
     assert said in message
     # regression guard, the code's own output (2026-12-17, `solve_spec(parse_spec(
     # _hat(3)))`): raised all the way, largest seam gaps 5.0e-2, 2.4e-2, 1.2e-2, 9.3e-3
-    assert kept == 15 and "(their largest seam gap 5.0e-02, 2.4e-02, 1.2e-02, 9.3e-03)" in message
+    assert kept == 15 and ("(the circles' largest seam gap at degree 10, 12, 14, 15: "
+                           "5.0e-02, 2.4e-02, 1.2e-02, 9.3e-03)") in message
     sizes = [m.basis.size for m in solved.model.models]
     assert sizes == [2 * 4 + 1] + [2 * kept + 1] * 2
     assert crossed_rulings(result) == []
-    gaps = [float(g) for g in message.split("largest seam gap ")[1].split(")")[0].split(", ")]
+    shown = message.split("largest seam gap at degree ")[1].split(")")[0].split(": ")[1]
+    gaps = [float(g) for g in shown.split(", ")]
     assert gaps == sorted(gaps, reverse=True) and len(set(gaps)) == len(gaps)
     assert max(solved.model.seam_gaps(solved.solution.evaluation)) == pytest.approx(
         gaps[-1], rel=0.06)  # printed to 2 digits
