@@ -293,6 +293,9 @@ def angles_figure(cases: list[Case], labels: list[str], title: str, name: str) -
         for d, xx in zip(rows, x, strict=True):
             ax_g.plot(xx, d["gamma_mean"], "s", ms=9, mfc="none",
                       mec=MV_COLORS[d["assignment"]])
+    rest = {float(c.result.gamma0) for _, c in shown}
+    if len(rest) == 1:  # one rest angle for every case: a line at it
+        ax_g.axhline(rest.pop(), color="0.4", lw=1, ls=":", label="rest angle gamma0")
     ax_g.set_ylabel("fold angle gamma (rad): mean, bar = min to max")
     ax_t.set_ylabel("largest torsion max |tau| of the crease")
     for ax in (ax_g, ax_t):
