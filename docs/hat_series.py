@@ -20,16 +20,10 @@ import numpy as np
 
 from foldopt import pattern_energy
 from foldopt.pipeline import run
-from foldopt.result import crossed_rulings
+from foldopt.result import crease_rows, crossed_rulings
 from foldopt.spec import load_spec
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "bauhaus_hat.yaml"
-
-
-def seam_gaps(result) -> list[float]:
-    """Per circle, the 3-D distance between its curve's two ends (0 for a closed fold)."""
-    return [float(np.linalg.norm(c.solution.fields.crease_xyz[0]
-                                 - c.solution.fields.crease_xyz[-1])) for c in result.creases]
 
 
 def main() -> None:
@@ -56,7 +50,7 @@ def main() -> None:
         wall = time.perf_counter() - t0
         how = ("grown" if "one at a time" in r.optimizer.message else
                "widened" if "widening" in r.optimizer.message else "at once")
-        gaps = seam_gaps(r)
+        gaps = [d["seam_gap"] for d in crease_rows(r)]  # per circle, as foldopt info
         worst = int(np.argmax(gaps))
         means = ", ".join(f"{np.mean(np.abs(c.solution.fields.gamma)):.3f}" for c in r.creases)
         print(f"| {count} | {r.status} | {r.energy.total:.4f} | {wall:.0f} | {how} | "
