@@ -27,6 +27,7 @@ Everything else (:meth:`Basis.matrices`, :meth:`Basis.local_coefficients`,
 from __future__ import annotations
 
 import functools
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cached_property
@@ -136,6 +137,8 @@ class LegendreBasis(Basis):
         evaluation): ``P_j = ((2j - 1) t P_(j-1) - (j - 1) P_(j-2)) / j``.
         """
         t = 2.0 * (np.asarray(s, dtype=float) - self.s0) / (self.s1 - self.s0) - 1.0
+        if t.size == 1:  # an integrator's step: the same recurrence on floats
+            return np.array([self._point(float(t.flat[0]))])
         V = np.empty((self.size, t.size))
         V[0] = 1.0
         if self.size > 1:
@@ -147,6 +150,15 @@ class LegendreBasis(Basis):
                 V[j] -= (j - 1) * V[j - 2]
                 V[j] /= j
         return V.T
+
+    def _point(self, t: float) -> list[float]:
+        """:meth:`vander`'s row at one ``t``, by the same operations in the same order
+        (so the same bits) on Python floats: at one point a numpy call costs more than
+        the whole series, and the Frenet-Serret integration asks point by point."""
+        row = [1.0, t][: self.size]
+        for j in range(2, self.size):
+            row.append(((2.0 * j - 1.0) * t * row[j - 1] - (j - 1) * row[j - 2]) / j)
+        return row
 
     @cached_property
     def _odd(self) -> np.ndarray:
@@ -202,6 +214,8 @@ class FourierBasis(Basis):
         """``(len(s), size)``: ``1, cos(w u), sin(w u), cos(2 w u), ...`` (the harmonics
         by the angle-addition recurrence from one ``cos``, ``sin`` pair)."""
         u = self.omega * (np.asarray(s, dtype=float) - self.s0)
+        if u.size == 1:  # an integrator's step: the same recurrence on floats
+            return np.array([self._point(float(u.flat[0]))])
         V = np.empty((self.size, u.size))
         V[0] = 1.0
         if self.modes:
@@ -212,6 +226,18 @@ class FourierBasis(Basis):
                 V[2 * k - 1] = ck * c1 - sk * s1
                 V[2 * k] = sk * c1 + ck * s1
         return V.T
+
+    def _point(self, u: float) -> list[float]:
+        """:meth:`vander`'s row at one ``u`` on Python floats (see
+        :meth:`LegendreBasis._point`)."""
+        row = [1.0]
+        if self.modes:
+            c1, s1 = math.cos(u), math.sin(u)
+            row += [c1, s1]
+            for _ in range(2, self.modes + 1):
+                ck, sk = row[-2], row[-1]
+                row += [ck * c1 - sk * s1, sk * c1 + ck * s1]
+        return row
 
     @functools.cache  # noqa: B019 - a handful of (basis, order) pairs per process
     def derivative_matrices(self, derivatives: int) -> tuple[np.ndarray, ...]:

@@ -291,8 +291,10 @@ class PatternModel:
                         f"smaller, or the creases longer") from None
                 props.append(prop)
                 coeffs.append((prop.tau, prop.gamma))
-                step = np.concatenate([np.einsum("bln,lnc->bc", prop.d_tau, blocks),
-                                       np.einsum("bln,lnc->bc", prop.d_gamma, blocks)])
+                # bln,lnc->bc as one matrix product each (BLAS; einsum loops in C)
+                flat = blocks.reshape(-1, blocks.shape[-1])
+                step = np.concatenate([prop.d_tau.reshape(prop.d_tau.shape[0], -1) @ flat,
+                                       prop.d_gamma.reshape(prop.d_gamma.shape[0], -1) @ flat])
                 chains.append(step @ chains[k])
         return PatternEvaluation(tuple(evs), tuple(coeffs), tuple(chains), tuple(props),
                                  float(total), grad, self.pattern.signs, tuple(masks))

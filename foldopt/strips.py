@@ -125,31 +125,50 @@ class Propagated:
     arrivals: Arrivals
 
 
-def _fit(V: np.ndarray, V1: np.ndarray, w: np.ndarray, y: np.ndarray, dy: np.ndarray,
-         du: np.ndarray, penalty: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+class _Fit:
     """Weighted, penalised least squares ``c = argmin sum w (V c - y)^2 + sum P c^2`` at
-    moving points (``P = penalty``, per coefficient, constant), and ``dc``: ``(size, 5,
-    n)`` from ``dy`` ``(n, 5, n)`` (value j by input l at node k) and ``du`` ``(5, n)``
-    (point k by its own inputs). The normal equations ``(V^T W V + P) c = V^T W y``,
-    differentiated (``P`` does not move)::
+    moving points (``P = penalty``, per coefficient, constant), for several ``y`` at the
+    same points, with exact derivatives. The normal equations ``(V^T W V + P) c =
+    V^T W y``, differentiated (``P`` does not move)::
 
-        dc = G V^T W (dy - dV c) + G dV^T W r,   G = (V^T W V + P)^-1,  r = y - V c
+        dc = M (dy - dV c) + G dV^T W r,   G = (V^T W V + P)^-1,  M = G V^T W,  r = y - V c
+
+    ``dy`` by the inputs of the points: ``(n, 5, n)`` (value ``j`` by input ``l`` at point
+    ``k``), and only point ``k`` moves with its own inputs (``du``, ``(5, n)``), so
+    ``dV c`` is diagonal in the points. So is ``dy`` of a value measured at the point
+    (``diagonal``, ``(5, n)``: ``dy[k, :, k]``); a value that depends on every point
+    through an earlier fit's coefficients adds ``F @ dc_earlier`` (``F`` ``(n, s')``,
+    ``dc_earlier`` ``(s', 5, n)``). Every product stays in coefficient space, ``(s, 5,
+    n)``: no ``(n, 5, n)`` array is formed.
     """
-    VW = V.T * w
-    normal = VW @ V
-    if penalty is not None:
-        normal = normal + np.diag(penalty)
-    G = np.linalg.inv(normal)
-    c = G @ (VW @ y)
-    r = y - V @ c
-    slope = V1 @ c  # d(V c)/du at each point
-    # dy - dV c: only point k moves with its own inputs
-    moved = dy.copy()
-    n = y.size
-    moved[np.arange(n), :, np.arange(n)] -= (slope * du).T
-    dc = np.einsum("sj,jlk->slk", G @ VW, moved)
-    dc += (G @ (V1.T * (w * r)))[:, None, :] * du[None, :, :]
-    return c, dc
+
+    def __init__(self, V: np.ndarray, V1: np.ndarray, w: np.ndarray, du: np.ndarray,
+                 penalty: np.ndarray | None = None) -> None:
+        VW = V.T * w
+        normal = VW @ V
+        if penalty is not None:
+            normal = normal + np.diag(penalty)
+        self.G = np.linalg.inv(normal)
+        self.M = self.G @ VW
+        self.V, self.V1, self.w, self.du = V, V1, w, du
+
+    def __call__(self, y: np.ndarray, diagonal: np.ndarray,
+                 dense: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """``c`` and ``dc`` ``(s, 5, n)`` of ``y`` with ``dy = diag(diagonal) + F @
+        dc_earlier`` (``dense = (F, dc_earlier)``, optional)."""
+        M, du = self.M, self.du
+        c = M @ y
+        r = y - self.V @ c
+        slope = self.V1 @ c  # d(V c)/du at each point
+        # M (diag(diagonal) - dV c) + G dV^T W r: both diagonal in the points, so
+        # dc[s, l, k] = M[s, k] (diagonal - slope du)[l, k] + H[s, k] du[l, k]
+        H = self.G @ (self.V1.T * (self.w * r))
+        dc = np.einsum("ask,alk->slk", np.stack([M, H]), np.stack([diagonal - slope * du, du]))
+        if dense is not None:
+            F, dc_earlier = dense
+            dc += ((M @ F) @ dc_earlier.reshape(dc_earlier.shape[0], -1)).reshape(dc.shape)
+        return c, dc
 
 
 class TooFewArrivals(ValueError):
@@ -171,23 +190,14 @@ def propagate(arr: Arrivals, basis: Basis, n_a: int,
     if n < basis.size:
         raise TooFewArrivals(n, basis.size)
     V, V1, V2 = basis.matrices(arr.u, derivatives=2)
-    # values by the inputs of the node they come from: (n, 5, n), diagonal in the nodes
-    eye = np.arange(n)
-
-    def diagonal(d: np.ndarray) -> np.ndarray:
-        out = np.zeros((n, 5, n))
-        out[eye, :, eye] = d.T
-        return out
-
-    c_gamma, dc_gamma = _fit(V, V1, arr.weight, arr.gamma, diagonal(arr.d_gamma), arr.du,
-                             penalty)
+    fit = _Fit(V, V1, arr.weight, arr.du, penalty)
+    # each value by the inputs of the node it comes from: diagonal in the nodes
+    c_gamma, dc_gamma = fit(arr.gamma, arr.d_gamma)
     gamma_prime = V1 @ c_gamma
-    # d gamma'(u_j) = V2_j c du_j + V1_j dc
-    d_gamma_prime = np.einsum("js,slk->jlk", V1, dc_gamma)
-    d_gamma_prime[eye, :, eye] += ((V2 @ c_gamma) * arr.du).T
+    # d gamma'(u_j) = V2_j c du_j + V1_j dc: the first diagonal, the second through dc
     tau = arr.tau_left - 0.5 * gamma_prime
-    d_tau = diagonal(arr.d_tau_left) - 0.5 * d_gamma_prime
-    c_tau, dc_tau = _fit(V, V1, arr.weight, tau, d_tau, arr.du, penalty)
+    c_tau, dc_tau = fit(tau, arr.d_tau_left - 0.5 * (V2 @ c_gamma) * arr.du,
+                        (-0.5 * V1, dc_gamma))
     # back to all of A's right nodes (the unreached contribute nothing)
     full = np.zeros((basis.size, 5, n_a))
     d_tau_full, d_gamma_full = full.copy(), full

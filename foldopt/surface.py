@@ -10,6 +10,7 @@ surface is ``S = F + v d`` with
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -47,10 +48,16 @@ def fold_crease(
     frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
 
     def rhs(x, y):
+        at = np.array([x])  # one point: the callables' one-point paths
+        k = float(kappa_g(at)[0]) / math.cos(0.5 * float(gamma(at)[0]))
+        t = float(tau(at)[0])
         T, n, b = y[3:6], y[6:9], y[9:12]
-        k = float(kappa_g(np.array([x]))[0]) / np.cos(0.5 * float(gamma(np.array([x]))[0]))
-        t = float(tau(np.array([x]))[0])
-        return np.concatenate([T, k * n, -k * T + t * b, -t * n])
+        out = np.empty(12)
+        out[:3] = T
+        out[3:6] = k * n
+        out[6:9] = -k * T + t * b
+        out[9:] = -t * n
+        return out
 
     y0 = np.concatenate([origin, frame.ravel()])
     if s.size == 1:

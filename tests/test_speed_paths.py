@@ -7,6 +7,7 @@ import pytest
 from conftest import random_fold
 from reference import corner_breakpoints
 
+from foldopt.basis import FourierBasis, LegendreBasis
 from foldopt.conventions import SIGMA
 from foldopt.crease import FlatCrease, Sheet
 from foldopt.domain import exits, ruling_exits
@@ -419,3 +420,69 @@ def test_a_spec_with_another_crease_or_sheet_gets_another_sheet(change):
     s = np.linspace(b.crease.s0, b.crease.s1, 7)
     for side in ("left", "right"):
         np.testing.assert_array_equal(b.width(side, s), fresh.width(side, s))
+
+
+@pytest.mark.parametrize("basis", [LegendreBasis(0.3, 2.1, d) for d in (0, 1, 2, 6, 16, 32)]
+                         + [FourierBasis(0.0, 5.0, m) for m in (0, 1, 2, 12, 31)],
+                         ids=lambda b: f"{b.kind}-{b.size}")
+def test_one_point_vander_is_the_array_path_bit_for_bit(basis):
+    """The Frenet-Serret integration evaluates the series point by point; the one-point
+    path (Python floats) runs the same recurrence in the same order, so it gives the
+    same bits as the array path, inside the interval and outside it."""
+    s = np.random.default_rng(basis.size).uniform(basis.s0 - 0.2, basis.s1 + 0.2, 200)
+    many = basis.vander(s)
+    one = np.vstack([basis.vander(np.array([x])) for x in s])
+    scalar = np.vstack([basis.vander(np.float64(x)) for x in s])
+    assert one.shape == scalar.shape == many.shape == (s.size, basis.size)
+    assert np.array_equal(one, many) and np.array_equal(scalar, many)
+
+
+def _dense_fit(V, V1, w, y, dy, du, penalty):
+    """The propagation's fit written with the full ``(n, 5, n)`` derivatives of ``y``,
+    term by term from the differentiated normal equations (``foldopt.strips._Fit``)."""
+    n = y.size
+    G = np.linalg.inv((V.T * w) @ V + np.diag(penalty))
+    c = G @ ((V.T * w) @ y)
+    r = y - V @ c
+    dV = np.zeros((n, 5, n, V.shape[1]))  # row j of V by input l of point k
+    for k in range(n):
+        dV[k, :, k, :] = du[:, k, None] * V1[k]
+    dc = np.zeros((V.shape[1], 5, n))
+    for i in range(5):
+        for k in range(n):
+            dVc = dV[:, i, k, :] @ c
+            dc[:, i, k] = G @ ((V.T * w) @ (dy[:, i, k] - dVc)) + G @ (dV[:, i, k, :].T @ (w * r))
+    return c, dc
+
+
+def test_the_propagation_fit_against_its_dense_form():
+    """``_Fit`` never forms the ``(n, 5, n)`` derivatives: a value measured at its own
+    point is diagonal in the points, one through an earlier fit is ``F @ dc``. Both
+    against the dense normal equations, on random points and values."""
+    from foldopt.strips import _Fit
+
+    rng = np.random.default_rng(7)
+    n, size = 40, 9
+    basis = FourierBasis(0.0, 4.0, 4)
+    u = np.sort(rng.uniform(0.0, 4.0, n))
+    V, V1 = basis.matrices(u, derivatives=1)
+    w, du = rng.uniform(0.5, 1.5, n), rng.normal(size=(5, n))
+    penalty = rng.uniform(0.0, 1e-2, size)
+    fit = _Fit(V, V1, w, du, penalty)
+    y1, d1 = rng.normal(size=n), rng.normal(size=(5, n))
+    dy1 = np.zeros((n, 5, n))
+    dy1[np.arange(n), :, np.arange(n)] = d1.T
+    c1, dc1 = fit(y1, d1)
+    ref_c1, ref_dc1 = _dense_fit(V, V1, w, y1, dy1, du, penalty)
+    np.testing.assert_allclose(c1, ref_c1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dc1, ref_dc1, rtol=1e-10, atol=1e-10)
+    # a second value through the first fit's coefficients: y2 + F c1
+    F = rng.normal(size=(n, size))
+    y2, d2 = rng.normal(size=n), rng.normal(size=(5, n))
+    dy2 = np.zeros((n, 5, n))
+    dy2[np.arange(n), :, np.arange(n)] = d2.T
+    dy2 += np.einsum("js,slk->jlk", F, ref_dc1)
+    c2, dc2 = fit(y2, d2, (F, dc1))
+    ref_c2, ref_dc2 = _dense_fit(V, V1, w, y2, dy2, du, penalty)
+    np.testing.assert_allclose(c2, ref_c2, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dc2, ref_dc2, rtol=1e-10, atol=1e-10)
