@@ -281,7 +281,7 @@ class PatternModel:
                 nxt = self.models[k + 1]
                 arr = arrivals(right, w, self.pattern.links[k], self.pattern.creases[k + 1])
                 try:
-                    prop = propagate(arr, nxt.basis, pts.size, self._penalties[k])
+                    prop = propagate(arr, nxt.basis, blocks, self._penalties[k])
                 except TooFewArrivals as exc:
                     raise SheetError(
                         f"creases {k} and {k + 1}: only {exc.arrived} of the "
@@ -291,11 +291,7 @@ class PatternModel:
                         f"smaller, or the creases longer") from None
                 props.append(prop)
                 coeffs.append((prop.tau, prop.gamma))
-                # bln,lnc->bc as one matrix product each (BLAS; einsum loops in C)
-                flat = blocks.reshape(-1, blocks.shape[-1])
-                step = np.concatenate([prop.d_tau.reshape(prop.d_tau.shape[0], -1) @ flat,
-                                       prop.d_gamma.reshape(prop.d_gamma.shape[0], -1) @ flat])
-                chains.append(step @ chains[k])
+                chains.append(prop.jacobian @ chains[k])
         return PatternEvaluation(tuple(evs), tuple(coeffs), tuple(chains), tuple(props),
                                  float(total), grad, self.pattern.signs, tuple(masks))
 

@@ -24,7 +24,7 @@ least squares, with a smoothness penalty on the high harmonics,
 ``tau_B = tau_L - gamma_B' / 2`` at the points where ``A``'s rulings arrive;
 where none arrive (near the ends of open creases) the series continue smoothly.
 Every step is differentiated exactly
-(:func:`propagate` returns ``d (B's coefficients) / d (A's local inputs)``).
+(:func:`propagate` returns ``d (B's coefficients) / d (A's coefficients)``).
 """
 
 from __future__ import annotations
@@ -115,60 +115,66 @@ def arrivals(right: Rulings, weights: np.ndarray, link: Link, b: FlatCrease) -> 
 
 @dataclass(frozen=True)
 class Propagated:
-    """``B``'s coefficients and their derivatives by ``A``'s local inputs at ``A``'s right
-    nodes: ``d_tau``, ``d_gamma`` of shape ``(size, 5, n_A)``."""
+    """``B``'s coefficients and their derivatives by ``A``'s coefficients: ``jacobian``,
+    ``(2 size_B, 2 size_A)``, rows ``concatenate([tau_B, gamma_B])`` by columns
+    ``concatenate([tau_A, gamma_A])``."""
 
     tau: np.ndarray
     gamma: np.ndarray
-    d_tau: np.ndarray
-    d_gamma: np.ndarray
+    jacobian: np.ndarray
     arrivals: Arrivals
 
 
 class _Fit:
     """Weighted, penalised least squares ``c = argmin sum w (V c - y)^2 + sum P c^2`` at
     moving points (``P = penalty``, per coefficient, constant), for several ``y`` at the
-    same points, with exact derivatives. The normal equations ``(V^T W V + P) c =
-    V^T W y``, differentiated (``P`` does not move)::
+    same points, with the exact derivatives of ``c`` by the coefficients of the fold
+    the points come from. The normal equations ``(V^T W V + P) c = V^T W y``,
+    differentiated (``P`` does not move)::
 
         dc = M (dy - dV c) + G dV^T W r,   G = (V^T W V + P)^-1,  M = G V^T W,  r = y - V c
 
-    ``dy`` by the inputs of the points: ``(n, 5, n)`` (value ``j`` by input ``l`` at point
-    ``k``), and only point ``k`` moves with its own inputs (``du``, ``(5, n)``), so
-    ``dV c`` is diagonal in the points. So is ``dy`` of a value measured at the point
-    (``diagonal``, ``(5, n)``: ``dy[k, :, k]``); a value that depends on every point
-    through an earlier fit's coefficients adds ``F @ dc_earlier`` (``F`` ``(n, s')``,
-    ``dc_earlier`` ``(s', 5, n)``). Every product stays in coefficient space, ``(s, 5,
-    n)``: no ``(n, 5, n)`` array is formed.
+    Point ``k`` moves, and a value measured there changes, with the five local inputs
+    at its own node only: ``du`` and ``diagonal``, ``(5, n)``; ``blocks`` ``(5, n,
+    cols)`` are those inputs by the coefficients. So ``dV c`` and ``dy`` are diagonal
+    in the points, and ``dc`` by the coefficients is ``M D_y + H D_u`` with ``D_x[k] =
+    sum_l x[l, k] blocks[l, k]`` (``(n, cols)``) and ``H = G dV^T W r / du``. A value
+    that depends on every point through an earlier fit's coefficients adds ``F @
+    jacobian_earlier`` (``F`` ``(n, s')``). Nothing larger than ``(n, cols)`` is formed.
     """
 
     def __init__(self, V: np.ndarray, V1: np.ndarray, w: np.ndarray, du: np.ndarray,
-                 penalty: np.ndarray | None = None) -> None:
+                 blocks: np.ndarray, penalty: np.ndarray | None = None) -> None:
         VW = V.T * w
         normal = VW @ V
         if penalty is not None:
             normal = normal + np.diag(penalty)
         self.G = np.linalg.inv(normal)
         self.M = self.G @ VW
-        self.V, self.V1, self.w, self.du = V, V1, w, du
+        self.V, self.V1, self.w, self.du, self.blocks = V, V1, w, du, blocks
+        self.D_u = self.by_coefficients(du)
+
+    def by_coefficients(self, x: np.ndarray) -> np.ndarray:
+        """``D_x``: per point, ``x`` ``(5, n)`` (by the local inputs of its node) by the
+        coefficients, ``(n, cols)``."""
+        return np.einsum("lk,lkc->kc", x, self.blocks)
 
     def __call__(self, y: np.ndarray, diagonal: np.ndarray,
                  dense: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
-        """``c`` and ``dc`` ``(s, 5, n)`` of ``y`` with ``dy = diag(diagonal) + F @
-        dc_earlier`` (``dense = (F, dc_earlier)``, optional)."""
-        M, du = self.M, self.du
+        """``c`` and its Jacobian ``(s, cols)`` for ``y`` with ``dy = diag(diagonal) + F
+        @ d(earlier coefficients)`` (``dense = (F, jacobian_earlier)``, optional)."""
+        M = self.M
         c = M @ y
         r = y - self.V @ c
         slope = self.V1 @ c  # d(V c)/du at each point
-        # M (diag(diagonal) - dV c) + G dV^T W r: both diagonal in the points, so
-        # dc[s, l, k] = M[s, k] (diagonal - slope du)[l, k] + H[s, k] du[l, k]
+        # M (diag(diagonal) - dV c) + G dV^T W r: both diagonal in the points
         H = self.G @ (self.V1.T * (self.w * r))
-        dc = np.einsum("ask,alk->slk", np.stack([M, H]), np.stack([diagonal - slope * du, du]))
+        jacobian = M @ self.by_coefficients(diagonal - slope * self.du) + H @ self.D_u
         if dense is not None:
-            F, dc_earlier = dense
-            dc += ((M @ F) @ dc_earlier.reshape(dc_earlier.shape[0], -1)).reshape(dc.shape)
-        return c, dc
+            F, earlier = dense
+            jacobian += (M @ F) @ earlier
+        return c, jacobian
 
 
 class TooFewArrivals(ValueError):
@@ -180,27 +186,25 @@ class TooFewArrivals(ValueError):
         self.arrived, self.needed = arrived, needed
 
 
-def propagate(arr: Arrivals, basis: Basis, n_a: int,
+def propagate(arr: Arrivals, basis: Basis, blocks: np.ndarray,
               penalty: np.ndarray | None = None) -> Propagated:
     """``B``'s series from the :class:`Arrivals`: ``gamma`` fitted, then
     ``tau = tau_left - gamma' / 2`` fitted at the same points, each with the smoothness
     ``penalty`` per coefficient (:func:`foldopt.pattern_energy.smoothing_penalty`; none:
-    plain least squares); exact derivatives."""
+    plain least squares); exact derivatives by ``A``'s coefficients through ``blocks``,
+    ``(5, n_A, 2 size_A)``: ``A``'s local inputs at its right nodes by its coefficients
+    (:meth:`~foldopt.basis.Basis.local_jacobian_blocks`)."""
     n = arr.u.size
     if n < basis.size:
         raise TooFewArrivals(n, basis.size)
     V, V1, V2 = basis.matrices(arr.u, derivatives=2)
-    fit = _Fit(V, V1, arr.weight, arr.du, penalty)
+    # the unreached nodes contribute nothing
+    fit = _Fit(V, V1, arr.weight, arr.du, blocks[:, arr.index], penalty)
     # each value by the inputs of the node it comes from: diagonal in the nodes
-    c_gamma, dc_gamma = fit(arr.gamma, arr.d_gamma)
+    c_gamma, d_gamma = fit(arr.gamma, arr.d_gamma)
     gamma_prime = V1 @ c_gamma
     # d gamma'(u_j) = V2_j c du_j + V1_j dc: the first diagonal, the second through dc
     tau = arr.tau_left - 0.5 * gamma_prime
-    c_tau, dc_tau = fit(tau, arr.d_tau_left - 0.5 * (V2 @ c_gamma) * arr.du,
-                        (-0.5 * V1, dc_gamma))
-    # back to all of A's right nodes (the unreached contribute nothing)
-    full = np.zeros((basis.size, 5, n_a))
-    d_tau_full, d_gamma_full = full.copy(), full
-    d_tau_full[:, :, arr.index] = dc_tau
-    d_gamma_full[:, :, arr.index] = dc_gamma
-    return Propagated(c_tau, c_gamma, d_tau_full, d_gamma_full, arr)
+    c_tau, d_tau = fit(tau, arr.d_tau_left - 0.5 * (V2 @ c_gamma) * arr.du,
+                       (-0.5 * V1, d_gamma))
+    return Propagated(c_tau, c_gamma, np.concatenate([d_tau, d_gamma]), arr)

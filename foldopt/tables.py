@@ -153,6 +153,18 @@ class HermiteTable:
         coef = self._flat.take(i, axis=0)  # (n, 6, ncomp)
         return np.matmul(powers.T[:, None, :], coef)[:, 0]
 
+    def at(self, u: float, column: int) -> float:
+        """One ``column`` of :meth:`__call__` at one point, on Python floats (an
+        integrator's step: at one point the numpy calls cost ten times the arithmetic).
+        The same cell and powers; the six products summed in order."""
+        x = (u - self.s0) * self.inv_h
+        i = min(max(int(x), 0), self.cells - 1)
+        t = x - i
+        t2 = t * t
+        t4 = t2 * t2
+        c = self.coef[i, :, column].tolist()
+        return c[0] + c[1] * t + c[2] * t2 + c[3] * (t2 * t) + c[4] * t4 + c[5] * (t4 * t)
+
     def column(self, name: str, order: int = 0) -> int:
         """The column of component ``name``'s ``order``-th derivative in what a call returns."""
         return order * self.width + self.names.index(name)

@@ -425,16 +425,36 @@ def test_a_spec_with_another_crease_or_sheet_gets_another_sheet(change):
 @pytest.mark.parametrize("basis", [LegendreBasis(0.3, 2.1, d) for d in (0, 1, 2, 6, 16, 32)]
                          + [FourierBasis(0.0, 5.0, m) for m in (0, 1, 2, 12, 31)],
                          ids=lambda b: f"{b.kind}-{b.size}")
-def test_one_point_vander_is_the_array_path_bit_for_bit(basis):
+def test_one_point_vander_is_the_array_path(basis):
     """The Frenet-Serret integration evaluates the series point by point; the one-point
-    path (Python floats) runs the same recurrence in the same order, so it gives the
-    same bits as the array path, inside the interval and outside it."""
+    path (Python floats) runs the same recurrence in the same order. Legendre's is
+    arithmetic only: the same bits as the array path. Fourier's starts from ``math.cos``
+    and ``sin``, which may differ from numpy's in the last bit on some processors."""
     s = np.random.default_rng(basis.size).uniform(basis.s0 - 0.2, basis.s1 + 0.2, 200)
     many = basis.vander(s)
     one = np.vstack([basis.vander(np.array([x])) for x in s])
     scalar = np.vstack([basis.vander(np.float64(x)) for x in s])
     assert one.shape == scalar.shape == many.shape == (s.size, basis.size)
-    assert np.array_equal(one, many) and np.array_equal(scalar, many)
+    if basis.kind == "legendre":
+        assert np.array_equal(one, many) and np.array_equal(scalar, many)
+    else:
+        np.testing.assert_allclose(one, many, rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(scalar, one)
+
+
+@pytest.mark.parametrize("name", sorted(SHEETS))
+def test_one_point_curvature_is_the_table_at_that_point(name):
+    """``FlatCrease.curvature`` at one point (the integrators' path, on floats) against
+    the table at many points at once, and against the exact ``kappa_g`` to the table's
+    derivative tolerance."""
+    crease = SHEETS[name].crease
+    s = np.random.default_rng(3).uniform(crease.s0, crease.s1, 300)
+    many = crease.curvature(s)
+    one = np.array([crease.curvature(np.array([x]))[0] for x in s])
+    np.testing.assert_allclose(one, many, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(one, np.broadcast_to(crease.kappa_g(s), s.shape),
+                               rtol=0, atol=1e-8)
+    assert crease.curvature(np.float64(s[0])).shape == ()
 
 
 def _dense_fit(V, V1, w, y, dy, du, penalty):
@@ -456,33 +476,38 @@ def _dense_fit(V, V1, w, y, dy, du, penalty):
 
 
 def test_the_propagation_fit_against_its_dense_form():
-    """``_Fit`` never forms the ``(n, 5, n)`` derivatives: a value measured at its own
-    point is diagonal in the points, one through an earlier fit is ``F @ dc``. Both
-    against the dense normal equations, on random points and values."""
+    """``_Fit`` never forms the ``(n, 5, n)`` derivatives of a value by the inputs of
+    every point, nor ``(s, 5, n)`` ones of the coefficients: a value measured at its own
+    point is diagonal in the points, one through an earlier fit adds ``F`` times that
+    fit's Jacobian. Both against the dense normal equations, then by the coefficients,
+    on random points, values and blocks."""
     from foldopt.strips import _Fit
 
     rng = np.random.default_rng(7)
-    n, size = 40, 9
+    n, size, cols = 40, 9, 14
     basis = FourierBasis(0.0, 4.0, 4)
     u = np.sort(rng.uniform(0.0, 4.0, n))
     V, V1 = basis.matrices(u, derivatives=1)
     w, du = rng.uniform(0.5, 1.5, n), rng.normal(size=(5, n))
+    blocks = rng.normal(size=(5, n, cols))
     penalty = rng.uniform(0.0, 1e-2, size)
-    fit = _Fit(V, V1, w, du, penalty)
+    fit = _Fit(V, V1, w, du, blocks, penalty)
     y1, d1 = rng.normal(size=n), rng.normal(size=(5, n))
     dy1 = np.zeros((n, 5, n))
     dy1[np.arange(n), :, np.arange(n)] = d1.T
-    c1, dc1 = fit(y1, d1)
+    c1, jac1 = fit(y1, d1)
     ref_c1, ref_dc1 = _dense_fit(V, V1, w, y1, dy1, du, penalty)
     np.testing.assert_allclose(c1, ref_c1, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(dc1, ref_dc1, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(jac1, np.einsum("slk,lkc->sc", ref_dc1, blocks), rtol=1e-10,
+                               atol=1e-10)
     # a second value through the first fit's coefficients: y2 + F c1
     F = rng.normal(size=(n, size))
     y2, d2 = rng.normal(size=n), rng.normal(size=(5, n))
     dy2 = np.zeros((n, 5, n))
     dy2[np.arange(n), :, np.arange(n)] = d2.T
     dy2 += np.einsum("js,slk->jlk", F, ref_dc1)
-    c2, dc2 = fit(y2, d2, (F, dc1))
+    c2, jac2 = fit(y2, d2, (F, jac1))
     ref_c2, ref_dc2 = _dense_fit(V, V1, w, y2, dy2, du, penalty)
     np.testing.assert_allclose(c2, ref_c2, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(dc2, ref_dc2, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(jac2, np.einsum("slk,lkc->sc", ref_dc2, blocks), rtol=1e-10,
+                               atol=1e-10)
