@@ -72,6 +72,10 @@ class Pattern:
         return self.creases[0].closed
 
 
+#: Offset creases of one base made before, by distance (:func:`offset_pattern`).
+OffsetCache = dict[float, tuple[FlatCrease, C.Chebyshev]]
+
+
 def _offset_crease(base: FlatCrease, D: float,
                    samples: int = 4097) -> tuple[FlatCrease, C.Chebyshev]:
     """The offset ``f_0 - D N_0`` as a crease in its own arc length, and its arc length as a
@@ -108,10 +112,15 @@ def _offset_crease(base: FlatCrease, D: float,
 
 
 def offset_pattern(base: FlatCrease, spacings: Sequence[float], *, inner: float, outer: float,
-                   signs: Sequence[int], K: Sequence[float], gamma0: Sequence[float]) -> Pattern:
+                   signs: Sequence[int], K: Sequence[float], gamma0: Sequence[float],
+                   offsets_made: OffsetCache | None = None) -> Pattern:
     """The pattern of ``len(spacings) + 1`` offset creases of ``base``, the first ``base``
     itself (re-parametrised from 0), ``spacings[k]`` between ``C_k`` and ``C_k+1``, with a
     band ``inner`` wide on the left of ``C_0`` and ``outer`` on the right of ``C_m``.
+
+    ``offsets_made`` (optional): the offsets of this ``base`` made before, by distance,
+    used and filled (a pattern grown one crease at a time is built again for every
+    count, and each offset costs a fit).
 
     Raises
     ------
@@ -135,8 +144,11 @@ def offset_pattern(base: FlatCrease, spacings: Sequence[float], *, inner: float,
                 f"radius of curvature {1 / abs(k0[i]):.6g} of crease 0 at s = {s[i]:.6g}: the "
                 f"creases touch there; make the spacing smaller or the creases fewer")
     creases, arcs = [], []
+    made = {} if offsets_made is None else offsets_made
     for D in offsets:
-        crease, arc = _offset_crease(base, float(D))
+        if float(D) not in made:
+            made[float(D)] = _offset_crease(base, float(D))
+        crease, arc = made[float(D)]
         creases.append(crease)
         arcs.append(arc)
     widths = [inner, *spacings, outer]

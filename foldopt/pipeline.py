@@ -33,7 +33,7 @@ from foldopt.crease import FlatCrease, Sheet
 from foldopt.domain import ruling_direction
 from foldopt.energy import EnergyModel, Evaluation
 from foldopt.optimize import BasisTooSmallError, InfeasibleStartError, Solution, solve
-from foldopt.pattern import Pattern, offset_pattern
+from foldopt.pattern import OffsetCache, Pattern, offset_pattern
 from foldopt.pattern_energy import PatternModel, pattern_basis, propagated_degrees
 from foldopt.reach import ReachConstraint
 from foldopt.result import (
@@ -102,7 +102,8 @@ def _new_sheet(spec: Spec) -> Sheet:
 
 
 def build_pattern(spec: Spec, sheet: Sheet, scale: float = 1.0, *, count: int | None = None,
-                  last: float = 1.0) -> Pattern:
+                  last: float = 1.0,
+                  offsets_made: OffsetCache | None = None) -> Pattern:
     """The crease pattern of a spec with ``creases`` (its ``crease`` is the first), every
     width times ``scale``; raises ``SheetError`` for creases that touch.
 
@@ -112,7 +113,8 @@ def build_pattern(spec: Spec, sheet: Sheet, scale: float = 1.0, *, count: int | 
     ``b + last (D - b)`` beyond the crease before it, with a band ``last b`` beyond it.
     As ``last -> 0`` the sheet is that of the creases before it with one more crease
     along its edge (the pattern grown one crease at a time,
-    :func:`foldopt.continuation.solve_by_growing`)."""
+    :func:`foldopt.continuation.solve_by_growing`). ``offsets_made``: the offset creases
+    made before (:func:`~foldopt.pattern.offset_pattern`)."""
     cs = spec.creases
     m = cs.count if count is None else count
     inner = float(np.ravel(sheet.width("left", np.array([sheet.crease.s0])))[0])
@@ -122,7 +124,8 @@ def build_pattern(spec: Spec, sheet: Sheet, scale: float = 1.0, *, count: int | 
         spacings[-1] = outer + last * (spacings[-1] - outer)
     return offset_pattern(sheet.crease, [d * scale for d in spacings],
                           inner=inner * scale, outer=outer * scale * (last if spacings else 1.0),
-                          signs=cs.signs[:m], K=cs.K[:m], gamma0=cs.gamma0[:m])
+                          signs=cs.signs[:m], K=cs.K[:m], gamma0=cs.gamma0[:m],
+                          offsets_made=offsets_made)
 
 
 def scaled_sheet(sheet: Sheet, scale: float) -> Sheet:
@@ -428,6 +431,7 @@ class _Solver:
         self.spec, self.sheet, self.callback = spec, sheet, callback
         self.deadline = time.perf_counter() + spec.solver.time_limit  # for all the solves
         self._patterns: dict[tuple[float, int | None, float], Pattern] = {}
+        self._offsets: OffsetCache = {}  # the offset creases, by distance
 
     def pattern(self, scale: float = 1.0, count: int | None = None,
                 last: float = 1.0) -> Pattern:
@@ -437,7 +441,7 @@ class _Solver:
         key = (scale, count, last)
         if key not in self._patterns:
             self._patterns[key] = build_pattern(self.spec, self.sheet, scale, count=count,
-                                                last=last)
+                                                last=last, offsets_made=self._offsets)
         return self._patterns[key]
 
     def _models(self, degree: int, propagated: int | None = None):
