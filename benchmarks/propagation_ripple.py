@@ -41,14 +41,14 @@ def _ripple(c: np.ndarray, lowest: int = 16) -> float:
 def _spacing_weights(propagate):
     """The plain fit weighted by the arrival points' spacing along the next crease
     (values only: the weights' own derivatives are left out, so no gradient)."""
-    def wrapped(arr, basis, n_a, penalty=None):
+    def wrapped(arr, basis, blocks, penalty=None):
         length = basis.s1 - basis.s0
         order = np.argsort(arr.u)
         u = arr.u[order]
         gaps = np.diff(np.concatenate([u, [u[0] + length]]))
         w = np.empty_like(u)
         w[order] = 0.5 * (gaps + np.roll(gaps, 1))
-        return propagate(type(arr)(**{**arr.__dict__, "weight": w}), basis, n_a, None)
+        return propagate(type(arr)(**{**arr.__dict__, "weight": w}), basis, blocks, None)
     return wrapped
 
 

@@ -137,7 +137,7 @@ class LegendreBasis(Basis):
         evaluation): ``P_j = ((2j - 1) t P_(j-1) - (j - 1) P_(j-2)) / j``.
         """
         t = 2.0 * (np.asarray(s, dtype=float) - self.s0) / (self.s1 - self.s0) - 1.0
-        if t.size == 1:  # an integrator's step: the same recurrence on floats
+        if t.size == 1:  # one point (an integrator's step): the same recurrence on floats
             return np.array([self._point(float(t.flat[0]))])
         V = np.empty((self.size, t.size))
         V[0] = 1.0
@@ -214,7 +214,7 @@ class FourierBasis(Basis):
         """``(len(s), size)``: ``1, cos(w u), sin(w u), cos(2 w u), ...`` (the harmonics
         by the angle-addition recurrence from one ``cos``, ``sin`` pair)."""
         u = self.omega * (np.asarray(s, dtype=float) - self.s0)
-        if u.size == 1:  # an integrator's step: the same recurrence on floats
+        if u.size == 1 and math.isfinite(u.flat[0]):  # one point (an integrator's step)
             return np.array([self._point(float(u.flat[0]))])
         V = np.empty((self.size, u.size))
         V[0] = 1.0
@@ -228,8 +228,9 @@ class FourierBasis(Basis):
         return V.T
 
     def _point(self, u: float) -> list[float]:
-        """:meth:`vander`'s row at one ``u`` on Python floats (see
-        :meth:`LegendreBasis._point`)."""
+        """:meth:`vander`'s row at one ``u``: the same recurrence on Python floats, from
+        ``math.cos`` and ``math.sin`` (which may differ from numpy's in the last bit on
+        some processors; see :meth:`LegendreBasis._point`)."""
         row = [1.0]
         if self.modes:
             c1, s1 = math.cos(u), math.sin(u)

@@ -73,13 +73,11 @@ class Pattern:
 
 
 #: Offset creases of one base made before, by distance (:func:`offset_pattern`).
-OffsetCache = dict[float, tuple[FlatCrease, C.Chebyshev]]
+OffsetCache = dict[float, FlatCrease]
 
 
-def _offset_crease(base: FlatCrease, D: float,
-                   samples: int = 4097) -> tuple[FlatCrease, C.Chebyshev]:
-    """The offset ``f_0 - D N_0`` as a crease in its own arc length, and its arc length as a
-    series in the base's ``s``."""
+def _offset_crease(base: FlatCrease, D: float, samples: int = 4097) -> FlatCrease:
+    """The offset ``f_0 - D N_0`` as a crease in its own arc length."""
     s0, s1 = base.s0, base.s1
     speed = chebyshev_fit(lambda s: 1.0 + D * np.broadcast_to(base.kappa_g(s), np.shape(s)),
                           s0, s1, what="offset speed")
@@ -108,7 +106,7 @@ def _offset_crease(base: FlatCrease, D: float,
     crease = FlatCrease.from_curvature(series, dseries, 0.0, length, theta0=theta0,
                                        origin=(float(start[0]), float(start[1])),
                                        closed=base.closed)
-    return crease, arc
+    return crease
 
 
 def offset_pattern(base: FlatCrease, spacings: Sequence[float], *, inner: float, outer: float,
@@ -118,9 +116,9 @@ def offset_pattern(base: FlatCrease, spacings: Sequence[float], *, inner: float,
     itself (re-parametrised from 0), ``spacings[k]`` between ``C_k`` and ``C_k+1``, with a
     band ``inner`` wide on the left of ``C_0`` and ``outer`` on the right of ``C_m``.
 
-    ``offsets_made`` (optional): the offsets of this ``base`` made before, by distance,
-    used and filled (a pattern grown one crease at a time is built again for every
-    count, and each offset costs a fit).
+    ``offsets_made`` (optional): the offsets of this same ``base`` made before, by
+    distance, used and filled (a pattern grown one crease at a time is built again for
+    every count, and each offset costs a fit); the caller keeps one per base.
 
     Raises
     ------
@@ -143,14 +141,12 @@ def offset_pattern(base: FlatCrease, spacings: Sequence[float], *, inner: float,
                 f"creases {k - 1} and {k}: crease {k} lies {D:.6g} from crease 0, past the "
                 f"radius of curvature {1 / abs(k0[i]):.6g} of crease 0 at s = {s[i]:.6g}: the "
                 f"creases touch there; make the spacing smaller or the creases fewer")
-    creases, arcs = [], []
     made = {} if offsets_made is None else offsets_made
+    creases = []
     for D in offsets:
         if float(D) not in made:
             made[float(D)] = _offset_crease(base, float(D))
-        crease, arc = made[float(D)]
-        creases.append(crease)
-        arcs.append(arc)
+        creases.append(made[float(D)])
     widths = [inner, *spacings, outer]
     sheets = []
     for k, crease in enumerate(creases):

@@ -136,11 +136,15 @@ class _Fit:
 
     Point ``k`` moves, and a value measured there changes, with the five local inputs
     at its own node only: ``du`` and ``diagonal``, ``(5, n)``; ``blocks`` ``(5, n,
-    cols)`` are those inputs by the coefficients. So ``dV c`` and ``dy`` are diagonal
-    in the points, and ``dc`` by the coefficients is ``M D_y + H D_u`` with ``D_x[k] =
-    sum_l x[l, k] blocks[l, k]`` (``(n, cols)``) and ``H = G dV^T W r / du``. A value
-    that depends on every point through an earlier fit's coefficients adds ``F @
-    jacobian_earlier`` (``F`` ``(n, s')``). Nothing larger than ``(n, cols)`` is formed.
+    cols)`` are those inputs by the coefficients. So ``dV c = diag(V1 c) du`` and ``dy``
+    are diagonal in the points, and ``dc`` by the coefficients is::
+
+        M D(diagonal - (V1 c) du) + H D(du),   H = G V1^T diag(w r),
+        D(x)[k] = sum_l x[l, k] blocks[l, k]   ((n, cols))
+
+    A value that depends on every point through an earlier fit's coefficients adds ``M
+    F @ jacobian_earlier`` (``F`` ``(n, s')``). Nothing larger than ``(n, cols)`` is
+    formed.
     """
 
     def __init__(self, V: np.ndarray, V1: np.ndarray, w: np.ndarray, du: np.ndarray,

@@ -10,7 +10,6 @@ surface is ``S = F + v d`` with
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -49,7 +48,7 @@ def fold_crease(
 
     def rhs(x, y):
         at = np.array([x])  # one point: the callables' one-point paths
-        k = float(kappa_g(at)[0]) / math.cos(0.5 * float(gamma(at)[0]))
+        k = float(kappa_g(at)[0]) / np.cos(0.5 * float(gamma(at)[0]))
         t = float(tau(at)[0])
         T, n, b = y[3:6], y[6:9], y[9:12]
         out = np.empty(12)

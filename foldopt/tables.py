@@ -154,9 +154,10 @@ class HermiteTable:
         return np.matmul(powers.T[:, None, :], coef)[:, 0]
 
     def at(self, u: float, column: int) -> float:
-        """One ``column`` of :meth:`__call__` at one point, on Python floats (an
-        integrator's step: at one point the numpy calls cost ten times the arithmetic).
-        The same cell and powers; the six products summed in order."""
+        """One ``column`` of :meth:`__call__` at one finite point ``u``, on Python floats
+        (an integrator's step: at one point numpy's calls cost ten times the arithmetic);
+        a table of one set of functions (not :meth:`stacked`). The same cell and powers;
+        the six products summed in order."""
         x = (u - self.s0) * self.inv_h
         i = min(max(int(x), 0), self.cells - 1)
         t = x - i

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import random_fold
@@ -35,6 +37,7 @@ def _sheets() -> dict[str, Sheet]:
 
 
 SHEETS = _sheets()
+ROOT = Path(__file__).resolve().parents[1]
 
 
 
@@ -442,12 +445,24 @@ def test_one_point_vander_is_the_array_path(basis):
         np.testing.assert_array_equal(scalar, one)
 
 
-@pytest.mark.parametrize("name", sorted(SHEETS))
-def test_one_point_curvature_is_the_table_at_that_point(name):
+#: closed creases: a circle and an oval (``kappa_g = 1 + 0.3 cos 2s`` turns once and,
+#: symmetric under a half turn, closes)
+CLOSED = {
+    "circle": FlatCrease.from_curvature(_constant(1.0), _constant(0.0), 0.0, 2 * np.pi,
+                                        closed=True),
+    "oval": FlatCrease.from_curvature(lambda s: 1.0 + 0.3 * np.cos(2 * np.asarray(s)),
+                                      lambda s: -0.6 * np.sin(2 * np.asarray(s)), 0.0,
+                                      2 * np.pi, closed=True),
+}
+
+
+@pytest.mark.parametrize("crease", [SHEETS[name].crease for name in sorted(SHEETS)]
+                         + list(CLOSED.values()),
+                         ids=sorted(SHEETS) + [f"closed {name}" for name in CLOSED])
+def test_one_point_curvature_is_the_table_at_that_point(crease):
     """``FlatCrease.curvature`` at one point (the integrators' path, on floats) against
     the table at many points at once, and against the exact ``kappa_g`` to the table's
-    derivative tolerance."""
-    crease = SHEETS[name].crease
+    derivative tolerance (``foldopt.tables.DERIVATIVE_FLOOR`` times a hundred)."""
     s = np.random.default_rng(3).uniform(crease.s0, crease.s1, 300)
     many = crease.curvature(s)
     one = np.array([crease.curvature(np.array([x]))[0] for x in s])
@@ -498,8 +513,8 @@ def test_the_propagation_fit_against_its_dense_form():
     c1, jac1 = fit(y1, d1)
     ref_c1, ref_dc1 = _dense_fit(V, V1, w, y1, dy1, du, penalty)
     np.testing.assert_allclose(c1, ref_c1, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(jac1, np.einsum("slk,lkc->sc", ref_dc1, blocks), rtol=1e-10,
-                               atol=1e-10)
+    np.testing.assert_allclose(jac1, np.einsum("slk,lkc->sc", ref_dc1, blocks), rtol=1e-12,
+                               atol=1e-12)
     # a second value through the first fit's coefficients: y2 + F c1
     F = rng.normal(size=(n, size))
     y2, d2 = rng.normal(size=n), rng.normal(size=(5, n))
@@ -509,5 +524,61 @@ def test_the_propagation_fit_against_its_dense_form():
     c2, jac2 = fit(y2, d2, (F, jac1))
     ref_c2, ref_dc2 = _dense_fit(V, V1, w, y2, dy2, du, penalty)
     np.testing.assert_allclose(c2, ref_c2, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(jac2, np.einsum("slk,lkc->sc", ref_dc2, blocks), rtol=1e-10,
-                               atol=1e-10)
+    np.testing.assert_allclose(jac2, np.einsum("slk,lkc->sc", ref_dc2, blocks), rtol=1e-12,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(CLOSED))
+def test_crossings_of_a_closed_crease_on_its_table_are_those_of_its_series(name):
+    """Where rulings into the concave side meet their own closed crease again: found on
+    the crease's table (``domain._crease_crossings``) and on its Chebyshev series (the
+    same crease without a table), on random rulings from random points; the same rulings
+    meet it, at the same place and distance."""
+    from foldopt.domain import _crease_crossings
+
+    crease = CLOSED[name]
+    plain = FlatCrease.from_curvature(crease.kappa_g, crease.kappa_g_prime, crease.s0,
+                                      crease.s1, closed=True)
+    plain.__dict__["table"] = None  # the cached property, set: the series path
+    rng = np.random.default_rng(11)
+    n = 400
+    s = rng.uniform(crease.s0, crease.s1, n)
+    side = rng.integers(0, 2, n)
+    angle = crease.theta(s) + rng.uniform(-np.pi, np.pi, n)
+    ex, ey = np.cos(angle), np.sin(angle)
+    out = []
+    for c in (crease, plain):
+        sheet = Sheet(c, _constant(0.3), _constant(0.0), _constant(0.3), _constant(0.0))
+        out.append(_crease_crossings(sheet, side, s, c.position(s), ex, ey, 1e-9))
+    (u_table, v_table), (u_series, v_series) = out
+    hit = np.isfinite(u_series)
+    assert 50 < hit.sum() < n  # rulings that meet it and rulings that do not
+    np.testing.assert_array_equal(np.isfinite(u_table), hit)
+    np.testing.assert_allclose(u_table[hit], u_series[hit], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v_table[hit], v_series[hit], rtol=0, atol=1e-12)
+    assert np.all(np.isinf(v_table[~hit]))
+
+
+def test_offset_creases_made_once_are_those_made_again():
+    """A pattern built with the offsets made before (``offset_pattern(...,
+    offsets_made=...)``, what a solve that grows a pattern does) has the same creases as
+    one built from scratch, for other counts, scales and a moved last crease."""
+    from foldopt.pipeline import build_pattern, build_sheet
+    from foldopt.spec import load_spec
+
+    spec = load_spec(ROOT / "configs" / "bauhaus_hat.yaml")
+    sheet = build_sheet(spec)
+    made: dict = {}
+    s = np.linspace(0.0, 1.0, 7)
+    for scale, count, last in [(1.0, 2, 1.0), (1.0, 3, 1.0), (0.5, 3, 1.0), (1.0, 4, 0.25),
+                               (1.0, None, 1.0), (1.0, 3, 1.0)]:
+        kept = build_pattern(spec, sheet, scale, count=count, last=last, offsets_made=made)
+        fresh = build_pattern(spec, sheet, scale, count=count, last=last)
+        assert kept.offsets == fresh.offsets
+        for a, b in zip(kept.creases, fresh.creases, strict=True):
+            u = a.s0 + s * (a.s1 - a.s0)
+            assert (a.s0, a.s1) == (b.s0, b.s1)
+            np.testing.assert_array_equal(a.position(u), b.position(u))
+            np.testing.assert_array_equal(a.kappa_g(u), b.kappa_g(u))
+    assert len(made) == len({float(d) for d in made})  # one per distance
+    assert kept.creases[1] is made[kept.offsets[1]]
