@@ -18,9 +18,6 @@ machine (the 4-circle hat is 60 s of it before the speed-up).
 
 from __future__ import annotations
 
-import argparse
-import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -29,7 +26,7 @@ from pathlib import Path
 import h5py
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_plot import foldopt  # one process: wall and CPU seconds
+from bench_plot import arguments, foldopt, machine  # the options, one process, the header
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [("hat, 2 circles", "bauhaus_hat.yaml", ["--set", "creases.count=2"]),
@@ -47,12 +44,7 @@ def solve(config: str, extra: list[str], out: Path, checkout: Path) -> dict[str,
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=1)
-    parser.add_argument("--against", type=Path, help="another checkout: before / after")
-    parser.add_argument("--only", action="append", help="only the rows with this label")
-    args = parser.parse_args()
-    checkouts = [("this", ROOT)] + ([("other", args.against.resolve())] if args.against else [])
+    args, checkouts = arguments(__doc__.splitlines()[0], repeats=1)
     cases = [c for c in CASES if not args.only or c[0] in args.only]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -65,10 +57,7 @@ def main() -> None:
                                         for key in rs[0]} | {"energies": [r["energy"]
                                                                           for r in rs]}
                                  for name, rs in runs.items()}))
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
-          f"{load:.1f} at the end; Python {platform.python_version()}; "
-          f"{args.repeats} repeats, medians")
+    print(machine(args.repeats))
     if args.against is None:
         print("| solve | wall s | CPU s | optimizer s | energy |")
         print("|---|---:|---:|---:|---:|")

@@ -51,13 +51,28 @@ def foldopt(*args: str, checkout: Path = ROOT) -> tuple[float, float]:
     return wall, cpu
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
+def machine(repeats: int) -> str:
+    """The table's first line: the machine, its load at the end, Python, the repeats."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
+            f"{load:.1f} at the end; Python {platform.python_version()}; "
+            f"{repeats} repeats, medians")
+
+
+def arguments(description: str, repeats: int) -> tuple[argparse.Namespace, list[tuple[str, Path]]]:
+    """``--repeats``, ``--against CHECKOUT`` and ``--only LABEL``, parsed; and the
+    checkouts to time: this one, and the other one if asked (``("other", path)``)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--repeats", type=int, default=repeats)
     parser.add_argument("--against", type=Path, help="another checkout: before / after")
     parser.add_argument("--only", action="append", help="only the rows with this label")
     args = parser.parse_args()
-    checkouts = [("this", ROOT)] + ([("other", args.against.resolve())] if args.against else [])
+    return args, [("this", ROOT)] + ([("other", args.against.resolve())] if args.against
+                                     else [])
+
+
+def main() -> None:
+    args, checkouts = arguments(__doc__.splitlines()[0], repeats=3)
     with tempfile.TemporaryDirectory() as tmp:
         runs = Path(tmp)
         files = []
@@ -85,10 +100,7 @@ def main() -> None:
                                         statistics.median(c for _, c in t),
                                         min(w for w, _ in t), max(w for w, _ in t))
                                  for name, t in times.items()}))
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load "
-          f"{load:.1f} at the end; Python {platform.python_version()}; "
-          f"{args.repeats} repeats, medians")
+    print(machine(args.repeats))
     if args.against is None:
         print("| plot | median s | min s | max s | CPU s |")
         print("|---|---:|---:|---:|---:|")
