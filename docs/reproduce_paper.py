@@ -272,13 +272,16 @@ def study_claims(study_dir: Path) -> list[tuple[str, str, str]]:
     w = 0.8
     S = np.pi / 2 * (-np.log(1 - w) + np.log(1 + w))
     gam = np.linspace(1e-4, np.pi - 1e-3, 20001)
+    bending = S * np.tan(gam / 2) ** 2
+    Ks = np.geomspace(0.01, 1000, 2001)
     thresholds = []
     for g0 in g0s:
-        for K in np.geomspace(0.01, 1000, 2001):
-            crease = K / 2 * np.pi / 2 * (np.cos(gam / 2) - np.cos(g0 / 2)) ** 2
-            E = S * np.tan(gam / 2) ** 2 + crease
-            if np.argmin(E) > 0:
-                thresholds.append(f"{K:.3g} (gamma0 = {g0 / np.pi:.3g} pi)")
+        gap = (np.cos(gam / 2) - np.cos(g0 / 2)) ** 2
+        for chunk in np.array_split(Ks, 20):  # E for 100 K at once, the smallest first
+            E = bending + (chunk / 2 * np.pi / 2)[:, None] * gap
+            folds = np.flatnonzero(np.argmin(E, axis=1) > 0)
+            if folds.size:
+                thresholds.append(f"{chunk[folds[0]]:.3g} (gamma0 = {g0 / np.pi:.3g} pi)")
                 break
     rows.append(("Sec. 4.2: K below which the printed energies make the planar-uniform fold of "
                  "width 0.8 relax to flat (closed form)", "all K in [1, 100] fold",
