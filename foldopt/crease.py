@@ -242,6 +242,18 @@ class FlatCrease:
             return np.full(s.shape, table.at(float(self.wrap(s).flat[0]), 3))
         return table(self.wrap(s).ravel())[:, 3].reshape(s.shape)  # d theta / ds
 
+    def evaluate_fast(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at ``s`` in ``[s0, s1]`` from :attr:`table` where there is
+        one (its values agree with the series to ~1e-14, at a third of the cost for a
+        few hundred points), else from the series; like :meth:`curvature`, for searches
+        that evaluate the crease again and again."""
+        table = self.table
+        if table is None:
+            return self.evaluate(s)
+        s = np.asarray(s, dtype=float)
+        v = table(s.ravel())
+        return v[:, 0].reshape(s.shape), v[:, 1:3].reshape(*s.shape, 2)
+
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``theta(s)`` and ``f(s)`` (shape ``s.shape + (2,)``) in one sweep."""
         s = np.asarray(s, dtype=float)

@@ -313,18 +313,8 @@ def _crease_crossings(sheet: Sheet, side: np.ndarray, s: np.ndarray, start: np.n
     Newton does not close, are taken not to meet the crease.
     """
     crease = sheet.crease
-    table = crease.table
-
-    def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``theta`` and ``f`` at ``x`` (in ``[s0, s1]``): from the crease's table where it
-        has one (its values agree with the series to ~1e-14, at a third of the cost)."""
-        if table is None:
-            return crease.evaluate(x)
-        v = table(np.ravel(x))
-        return v[:, 0].reshape(np.shape(x)), v[:, 1:3].reshape(*np.shape(x), 2)
-
     sigma = np.asarray(SIGMAS, dtype=float)[side]
-    theta, _ = evaluate(s)
+    theta, _ = crease.evaluate_fast(s)  # its table, where it has one
     k = np.broadcast_to(crease.kappa_g(s), s.shape).astype(float)
     # the turn of the ray from the tangent, towards the side: sigma beta in (0, pi)
     turn = np.arctan2(np.cos(theta) * ey - np.sin(theta) * ex,
@@ -340,14 +330,14 @@ def _crease_crossings(sheet: Sheet, side: np.ndarray, s: np.ndarray, start: np.n
     x = crease.wrap(s[idx] + 2.0 * turn[idx] / k[idx])
     tol = 1e-12 * max(1.0, crease.length)
     for _ in range(_NEWTON_STEPS):
-        th, f = evaluate(x)
+        th, f = crease.evaluate_fast(x)
         g = (f[:, 0] - fx) * eyi - (f[:, 1] - fy) * exi
         dg = np.cos(th) * eyi - np.sin(th) * exi
         step = np.divide(g, dg, out=np.zeros(g.shape), where=dg != 0.0)
         x = crease.wrap(x - step)
         if np.abs(step).max(initial=0.0) <= tol:
             break
-    _, f = evaluate(x)
+    _, f = crease.evaluate_fast(x)
     rx, ry = f[:, 0] - fx, f[:, 1] - fy
     along = rx * exi + ry * eyi
     hit = ((np.abs(rx * eyi - ry * exi) <= 1e-9 * max(1.0, crease.length)) & (along > min_v)

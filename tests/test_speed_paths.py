@@ -582,3 +582,17 @@ def test_offset_creases_made_once_are_those_made_again():
             np.testing.assert_array_equal(a.kappa_g(u), b.kappa_g(u))
     assert len(made) == len({float(d) for d in made})  # one per distance
     assert kept.creases[1] is made[kept.offsets[1]]
+
+
+@pytest.mark.parametrize("crease", [SHEETS[name].crease for name in sorted(SHEETS)]
+                         + list(CLOSED.values()),
+                         ids=sorted(SHEETS) + [f"closed {name}" for name in CLOSED])
+def test_fast_evaluation_of_a_crease_is_its_series(crease):
+    """``FlatCrease.evaluate_fast`` (its table) against ``evaluate`` (its Chebyshev
+    series) on ``[s0, s1]``, in any shape of ``s``."""
+    s = np.random.default_rng(5).uniform(crease.s0, crease.s1, (30, 4))
+    theta, f = crease.evaluate_fast(s)
+    theta_ref, f_ref = crease.evaluate(s)
+    assert theta.shape == s.shape and f.shape == (*s.shape, 2)
+    np.testing.assert_allclose(theta, theta_ref, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(f, f_ref, rtol=0, atol=1e-13)
