@@ -11,13 +11,8 @@ itself after one loop (``docs/closed-creases.md``, Dias et al. PRL 2012):
 - position: ``X(L) - X(0) = int_0^L T ds = 0`` -- three conditions, the
   residual ``p = F(0)^T int T ds / L`` (relative to the length).
 
-The frame is integrated by the fourth-order Magnus method on ``steps`` equal
-steps (two Gauss points a step; global error ``O(h^4)``)::
-
-    w_k = h/2 (Omega_1 + Omega_2) + (sqrt(3)/12) h^2 Omega_1 x Omega_2,
-    F_{k+1} = F_k exp([w_k]_x),
-
-the step rotations multiplied by a parallel prefix product, and ``int T ds``
+The frame is integrated by the fourth-order Magnus method of :mod:`foldopt.frenet`
+on ``steps`` equal steps (global error ``O(h^4)``), and ``int T ds``
 by the trapezoid rule (spectral once the crease closes: ``T`` is then
 periodic). The Jacobian is the exact derivative of *this discrete* map: with
 ``J_l`` the left Jacobian of the rotation exponential, a change of the step
@@ -38,57 +33,7 @@ from scipy.linalg import null_space
 
 from foldopt.basis import Basis
 from foldopt.crease import FlatCrease
-
-_GAUSS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
-_MAGNUS = np.sqrt(3.0) / 12.0
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``a x b`` of ``(n, 3)`` arrays (cheaper than ``np.cross`` here)."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    """``[w]_x`` for each row of ``w`` ``(n, 3)``: ``(n, 3, 3)``."""
-    out = np.zeros((*w.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -w[..., 1], w[..., 0]
-    return out
-
-
-def _exp_and_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``exp([w]_x)`` (Rodrigues) and the left Jacobian ``J_l(w)`` of each row of ``w``::
-
-        exp = I + a [w] + b [w]^2,   J_l = I + b [w] + c [w]^2,
-        a = sin t / t, b = (1 - cos t) / t^2, c = (t - sin t) / t^3,  t = |w|
-
-    (series for small ``t``).
-    """
-    t2 = np.einsum("ij,ij->i", w, w)
-    t = np.sqrt(t2)
-    small = t < 1e-4
-    ts = np.where(small, 1.0, t)
-    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(ts) / ts)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / ts**2)
-    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / ts**3)
-    K = _skew(w)
-    K2 = K @ K
-    eye = np.eye(3)
-    return (eye + a[:, None, None] * K + b[:, None, None] * K2,
-            eye + b[:, None, None] * K + c[:, None, None] * K2)
-
-
-def prefix_products(E: np.ndarray) -> np.ndarray:
-    """``Q_k = E_0 E_1 .. E_{k-1}`` for ``k = 0 .. n`` (``Q_0 = I``), ``(n + 1, 3, 3)``:
-    a Hillis-Steele scan, ``log2(n)`` batched products."""
-    Q = E.copy()
-    d = 1
-    while d < len(Q):
-        Q[d:] = Q[:-d] @ Q[d:]
-        d *= 2
-    return np.concatenate([np.eye(3)[None], Q])
+from foldopt.frenet import GAUSS, MAGNUS, exp_and_jacobian, prefix_products, step_vectors
 
 
 @dataclass(frozen=True)
@@ -136,7 +81,7 @@ class Closure:
         self.h = L / self.steps
         left = crease.s0 + self.h * np.arange(self.steps)
         #: the two Gauss points of every step, (steps, 2)
-        self.s_gauss = left[:, None] + self.h * _GAUSS[None, :]
+        self.s_gauss = left[:, None] + self.h * GAUSS[None, :]
         flat = self.s_gauss.ravel()
         self.kappa_g = np.broadcast_to(crease.kappa_g(flat), flat.shape).astype(float)
         self.V = basis.vander(flat)
@@ -154,8 +99,8 @@ class Closure:
         Omega = np.zeros((2 * n, 3))
         Omega[:, 0], Omega[:, 2] = tau, kappa
         O1, O2 = Omega[0::2], Omega[1::2]
-        w = 0.5 * h * (O1 + O2) + _MAGNUS * h * h * _cross(O1, O2)
-        E, J = _exp_and_jacobian(w)
+        w = step_vectors(h, O1, O2)
+        E, J = exp_and_jacobian(w)
         Q = prefix_products(E)
         P = Q[-1]
         T = Q[:, :, 0]  # T_k in the frame of s0
@@ -168,7 +113,7 @@ class Closure:
         # d w_k by (tau, kappa) at the two Gauss points, (steps, 3, 4): columns
         # (tau_1, kappa_1, tau_2, kappa_2); e_1 x v = (0, -v_z, v_y), e_3 x v = (-v_y, v_x, 0)
         size = self.basis.size
-        c = _MAGNUS * h * h
+        c = MAGNUS * h * h
         dw = np.zeros((n, 3, 4))
         for col, (other, sign) in enumerate(((O2, 1.0), (O1, -1.0))):
             t_col, k_col = 2 * col, 2 * col + 1

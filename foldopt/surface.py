@@ -2,7 +2,8 @@
 
 The folded crease has signed curvature ``kappa = kappa_g / cos(gamma/2)``
 and torsion ``tau``; its Frenet frame follows ``T' = kappa n``,
-``n' = -kappa T + tau b``, ``b' = -tau n`` [Badger 2019 Sec. 2.2]. Each side's
+``n' = -kappa T + tau b``, ``b' = -tau n`` [Badger 2019 Sec. 2.2], integrated by
+the Magnus method of :mod:`foldopt.frenet`. Each side's
 surface is ``S = F + v d`` with
 ``d = cos(beta) T + sin(beta) U``, ``U_L = cos(gamma/2) n + sin(gamma/2) b``,
 ``U_R = -cos(gamma/2) n + sin(gamma/2) b`` [eqs. 1-2].
@@ -13,9 +14,31 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
+
+from foldopt import frenet
 
 Function = Callable[[np.ndarray], np.ndarray]
+
+
+#: the largest turn of the Frenet frame in one step of :func:`fold_crease` (radians).
+#: In ``benchmarks/bench_fold.py`` the folded crease then agrees with an adaptive DOP853
+#: integration at ``rtol = 1e-13`` to 7e-13 of its length and 4e-12 in the frame: 1.6
+#: to 77 times closer than DOP853 at ``rtol = 1e-11`` (``docs/dev/performance.md``, "The
+#: folded crease by the Magnus method")
+MAX_TURN = 0.005
+
+
+def _kappa(x: np.ndarray, kappa_g: Function, gamma: Function) -> np.ndarray:
+    """The folded crease's curvature ``kappa = kappa_g / cos(gamma / 2)`` at ``x``."""
+    return np.broadcast_to(kappa_g(x) / np.cos(0.5 * np.asarray(gamma(x))), x.shape)
+
+
+def _omega(x: np.ndarray, kappa_g: Function, tau: Function, gamma: Function) -> np.ndarray:
+    """``Omega = (tau, 0, kappa)`` at ``x``, ``(len(x), 3)``."""
+    out = np.zeros((x.size, 3))
+    out[:, 0] = tau(x)
+    out[:, 2] = _kappa(x, kappa_g, gamma)
+    return out
 
 
 def fold_crease(
@@ -26,14 +49,23 @@ def fold_crease(
     *,
     origin: np.ndarray | None = None,
     frame: np.ndarray | None = None,
-    rtol: float = 1e-11,
+    max_turn: float = MAX_TURN,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate Frenet-Serret for the folded crease.
+    """The folded crease on the grid ``s``: Frenet-Serret by the fourth-order Magnus
+    method (:mod:`foldopt.frenet`), all steps at once.
+
+    Each interval of ``s`` is cut into equal steps, as many as keep the frame's turn
+    in a step below ``max_turn`` (the angular speed ``|Omega|`` taken at the grid's
+    points and midpoints). The position follows ``X' = T`` by the corrected
+    trapezoid rule of each step, ``h/2 (T_k + T_{k+1}) + h^2/12 (T'_k - T'_{k+1})``
+    with ``T' = kappa n`` (Euler-Maclaurin; also ``O(h^4)``). The reference it is
+    tested against is :func:`fold_crease_ode`.
 
     Parameters
     ----------
-    s : increasing array, ``s[0]`` is the start.
-    kappa_g, tau, gamma : callables of ``s``.
+    s : monotonic array (increasing, or decreasing to integrate backwards), ``s[0]``
+        the start.
+    kappa_g, tau, gamma : callables of an array of ``s``.
     origin : (3,) start point, default 0.
     frame : (3, 3) rows T, n, b at ``s[0]``; default the identity.
 
@@ -42,6 +74,47 @@ def fold_crease(
     position : (len(s), 3)
     frame : (len(s), 3, 3), rows T, n, b.
     """
+    s = np.asarray(s, dtype=float)
+    origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+    frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
+    if s.size == 1:
+        return origin[None, :], frame[None, :, :]
+    delta = np.diff(s)
+    probe = np.concatenate([s, s[:-1] + 0.5 * delta])
+    rate = float(np.sqrt((_omega(probe, kappa_g, tau, gamma) ** 2).sum(axis=1)).max())
+    m = np.maximum(1, np.ceil(np.abs(delta) * rate / max_turn)).astype(int)
+    first = np.cumsum(m) - m  # the first step of each interval
+    h = np.repeat(delta / m, m)  # signed step lengths
+    start = np.repeat(s[:-1], m) + (np.arange(h.size) - np.repeat(first, m)) * h
+    ends = np.concatenate([start, s[-1:]])
+    gauss = _omega((start[:, None] + h[:, None] * frenet.GAUSS).ravel(), kappa_g, tau, gamma)
+    E, _ = frenet.exp_and_jacobian(frenet.step_vectors(h, gauss[0::2], gauss[1::2]))
+    # F_k = F_0 Q_k (columns T, n, b), so the rows are Q_k^T times the start's rows
+    rows = np.swapaxes(frenet.prefix_products(E), 1, 2) @ frame
+    T = rows[:, 0]
+    dT = _kappa(ends, kappa_g, gamma)[:, None] * rows[:, 1]
+    step = (0.5 * h[:, None] * (T[:-1] + T[1:])
+            + (h * h / 12.0)[:, None] * (dT[:-1] - dT[1:]))
+    xyz = np.concatenate([origin[None, :], origin + np.cumsum(step, axis=0)])
+    at = np.concatenate([[0], np.cumsum(m)])
+    return xyz[at], rows[at]
+
+
+def fold_crease_ode(
+    s: np.ndarray,
+    kappa_g: Function,
+    tau: Function,
+    gamma: Function,
+    *,
+    origin: np.ndarray | None = None,
+    frame: np.ndarray | None = None,
+    rtol: float = 1e-11,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fold_crease` by scipy's adaptive DOP853, one right-hand side at a time:
+    the reference the Magnus integration is tested against (the same arguments;
+    ``rtol`` its tolerance, ``atol = rtol / 100``)."""
+    from scipy.integrate import solve_ivp  # here: no solve imports scipy.integrate
+
     s = np.asarray(s, dtype=float)
     origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
     frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)

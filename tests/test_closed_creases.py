@@ -25,7 +25,7 @@ from scipy.interpolate import make_interp_spline
 from foldopt.closure import Closure
 from foldopt.pipeline import build_basis, build_sheet, run
 from foldopt.spec import parse_spec
-from foldopt.surface import fold_crease
+from foldopt.surface import fold_crease_ode
 
 
 def annulus(**changes) -> dict:
@@ -54,7 +54,9 @@ def test_the_annulus_folds_and_closes(circle):
     f = circle.solution.fields
     gamma = f.gamma
     assert gamma.min() > 0.3  # folded everywhere: not the flat sheet
-    # the stored folded crease is an independent DOP853 integration (surface.fold_crease)
+    # the stored folded crease is a Magnus integration on the output grid
+    # (surface.fold_crease), independent of the optimizer's closure constraints (1024
+    # equal steps, trapezoid rule)
     L = circle.s1 - circle.s0
     assert np.abs(f.crease_xyz[-1] - f.crease_xyz[0]).max() / L < 1e-8
     assert np.abs(f.frame_xyz[-1] - f.frame_xyz[0]).max() < 1e-8
@@ -182,8 +184,8 @@ def test_a_rotated_copy_of_a_closed_curve_folds_the_same():
 
 
 def test_closed_start_and_solution_match_an_independent_frenet_integration(circle):
-    """The result's crease (DOP853 at the output grid) against a second integration
-    from the stored coefficients at a tighter tolerance."""
+    """The result's crease (the Magnus integration on the output grid) against an
+    adaptive DOP853 integration from the stored coefficients."""
     from foldopt.basis import basis_from_attrs
 
     basis = basis_from_attrs(circle.basis)
@@ -191,7 +193,7 @@ def test_closed_start_and_solution_match_an_independent_frenet_integration(circl
     spec = parse_spec(annulus())
     crease = build_sheet(spec).crease
     frame0 = f.frame_xyz[0]
-    xyz, _ = fold_crease(f.s, crease.kappa_g,
+    xyz, _ = fold_crease_ode(f.s, crease.kappa_g,
                              lambda x: basis.evaluate(circle.solution.tau_coeffs, x),
                              lambda x: basis.evaluate(circle.solution.gamma_coeffs, x),
                              origin=f.crease_xyz[0], frame=frame0, rtol=1e-13)

@@ -4,7 +4,7 @@ Independent checks: the Fourier basis against its closed-form derivative; the
 energy of a planar-uniform fold of a circle in an annulus against the closed
 form (four quarter circles of ``docs/geometry.md``); the closure residuals of
 :mod:`foldopt.closure` against an adaptive Runge-Kutta integration of
-Frenet-Serret (``foldopt.surface.fold_crease``), and their Jacobian against
+Frenet-Serret (``foldopt.surface.fold_crease_ode``), and their Jacobian against
 central differences; the closed start closes.
 """
 
@@ -17,7 +17,7 @@ from foldopt.basis import FourierBasis, basis_from_attrs
 from foldopt.closure import Closure, NoClosedFoldError, closed_start
 from foldopt.crease import FlatCrease, Sheet, SheetError
 from foldopt.energy import EnergyModel
-from foldopt.surface import fold_crease
+from foldopt.surface import fold_crease_ode
 
 
 def _constant(value):
@@ -94,8 +94,8 @@ def test_closed_quadrature_converges_spectrally():
 def _reference_residual(crease, basis, tau, gamma):
     """The closure residuals from an adaptive Runge-Kutta (DOP853) integration."""
     s = np.array([crease.s0, 0.5 * (crease.s0 + crease.s1), crease.s1])
-    xyz, frame = fold_crease(s, crease.kappa_g, lambda x: basis.evaluate(tau, x),
-                             lambda x: basis.evaluate(gamma, x), rtol=1e-13)
+    xyz, frame = fold_crease_ode(s, crease.kappa_g, lambda x: basis.evaluate(tau, x),
+                                 lambda x: basis.evaluate(gamma, x), rtol=1e-13)
     P = frame[0] @ frame[-1].T
     rho = 0.5 * np.array([P[2, 1] - P[1, 2], P[0, 2] - P[2, 0], P[1, 0] - P[0, 1]])
     return rho, frame[0] @ (xyz[-1] - xyz[0]) / crease.length
@@ -147,8 +147,8 @@ def test_the_closed_start_closes_to_the_runge_kutta_tolerance(lobes):
     amplitudes = np.hypot(tau[1::2], tau[2::2])
     assert np.argmax(amplitudes) == lobes - 1
     s = np.linspace(0, 2 * np.pi, 401)
-    xyz, _ = fold_crease(s, CIRCLE.kappa_g, lambda x: BASIS.evaluate(tau, x),
-                         lambda x: BASIS.evaluate(gamma, x))
+    xyz, _ = fold_crease_ode(s, CIRCLE.kappa_g, lambda x: BASIS.evaluate(tau, x),
+                             lambda x: BASIS.evaluate(gamma, x))
     assert np.ptp(xyz[:, 2]) > 0.05  # Fenchel: a folded circle leaves its plane
 
 
@@ -186,8 +186,8 @@ def test_the_closed_start_of_a_crease_with_inflections_is_feasible_on_a_narrow_s
 def _reference_frame_turn(crease, basis, tau, gamma) -> float:
     """The angle (rad) by which the Runge-Kutta end frame misses the start frame."""
     s = np.array([crease.s0, 0.5 * (crease.s0 + crease.s1), crease.s1])
-    _, frame = fold_crease(s, crease.kappa_g, lambda x: basis.evaluate(tau, x),
-                           lambda x: basis.evaluate(gamma, x), rtol=1e-13)
+    _, frame = fold_crease_ode(s, crease.kappa_g, lambda x: basis.evaluate(tau, x),
+                               lambda x: basis.evaluate(gamma, x), rtol=1e-13)
     P = frame[0] @ frame[-1].T
     return float(np.arccos(np.clip(0.5 * (np.trace(P) - 1.0), -1.0, 1.0)))
 

@@ -1,0 +1,84 @@
+"""The Frenet frame of a folded crease by the fourth-order Magnus method.
+
+The folded crease has curvature ``kappa = kappa_g / cos(gamma / 2)`` and torsion
+``tau`` [Badger 2019 Sec. 2.2]; its Frenet frame ``F = [T n b]`` (columns) follows
+``F' = F [Omega]_x`` with the body angular velocity ``Omega = (tau, 0, kappa)``
+(``T' = kappa n``, ``n' = -kappa T + tau b``, ``b' = -tau n``; ``docs/geometry.md``).
+
+One step of length ``h`` from ``s_k`` (Magnus, two Gauss points ``s_k + g_i h``,
+``g = 1/2 -+ sqrt(3)/6``; local error ``O(h^5)``, global ``O(h^4)``)::
+
+    w_k = h/2 (Omega_1 + Omega_2) + (sqrt(3)/12) h^2 Omega_1 x Omega_2,
+    F_{k+1} = F_k exp([w_k]_x),
+
+and the step rotations multiplied by a parallel prefix product. Exact for a
+constant ``Omega`` (a helix). Two users: :mod:`foldopt.closure` (one loop, with the
+exact derivative of this discrete map) and :func:`foldopt.surface.fold_crease` (the
+folded crease on an output grid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: the two Gauss points of a step, as fractions of it
+GAUSS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
+#: the commutator term's factor, ``sqrt(3) / 12``
+MAGNUS = np.sqrt(3.0) / 12.0
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` of ``(n, 3)`` arrays (cheaper than ``np.cross`` here)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """``[w]_x`` for each row of ``w`` ``(n, 3)``: ``(n, 3, 3)``."""
+    out = np.zeros((*w.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -w[..., 1], w[..., 0]
+    return out
+
+
+def step_vectors(h: np.ndarray | float, O1: np.ndarray, O2: np.ndarray) -> np.ndarray:
+    """The Magnus step vectors ``w_k`` (``(n, 3)``) from ``Omega`` at each step's two
+    Gauss points ``O1, O2`` (``(n, 3)``) and the step lengths ``h`` (scalar or ``(n,)``;
+    negative integrates backwards)."""
+    h = np.asarray(h, dtype=float)
+    h = h[:, None] if h.ndim else h
+    return 0.5 * h * (O1 + O2) + MAGNUS * h * h * cross(O1, O2)
+
+
+def exp_and_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``exp([w]_x)`` (Rodrigues) and the left Jacobian ``J_l(w)`` of each row of ``w``::
+
+        exp = I + a [w] + b [w]^2,   J_l = I + b [w] + c [w]^2,
+        a = sin t / t, b = (1 - cos t) / t^2, c = (t - sin t) / t^3,  t = |w|
+
+    (series for small ``t``).
+    """
+    t2 = np.einsum("ij,ij->i", w, w)
+    t = np.sqrt(t2)
+    small = t < 1e-4
+    ts = np.where(small, 1.0, t)
+    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(ts) / ts)
+    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / ts**2)
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / ts**3)
+    K = skew(w)
+    K2 = K @ K
+    eye = np.eye(3)
+    return (eye + a[:, None, None] * K + b[:, None, None] * K2,
+            eye + b[:, None, None] * K + c[:, None, None] * K2)
+
+
+def prefix_products(E: np.ndarray) -> np.ndarray:
+    """``Q_k = E_0 E_1 .. E_{k-1}`` for ``k = 0 .. n`` (``Q_0 = I``), ``(n + 1, 3, 3)``:
+    a Hillis-Steele scan, ``log2(n)`` batched products."""
+    Q = E.copy()
+    d = 1
+    while d < len(Q):
+        Q[d:] = Q[:-d] @ Q[d:]
+        d *= 2
+    return np.concatenate([np.eye(3)[None], Q])
