@@ -173,6 +173,21 @@ def _newton(closure: Closure, tau: np.ndarray, gamma: np.ndarray, *, fixed: np.n
     return None
 
 
+def harmonic_phase(crease: FlatCrease, n: int, *, points: int = 256) -> float:
+    """The phase ``phi`` of the ``n``-th harmonic of a closed crease's ``kappa_g``,
+    ``a cos(n w u) + b sin(n w u) = R cos(n w u - phi)`` (``u = s - s0``,
+    ``w = 2 pi / L``, by the trapezoid rule on ``points`` equal steps, spectral for a
+    periodic ``kappa_g``); 0 where the harmonic is absent (``R <= 1e-9`` of the mean
+    ``|kappa_g|``: a circle)."""
+    s = np.linspace(crease.s0, crease.s1, points, endpoint=False)
+    kappa_g = np.broadcast_to(crease.kappa_g(s), s.shape)
+    angle = n * 2.0 * np.pi * (s - crease.s0) / crease.length
+    a, b = float(np.mean(kappa_g * np.cos(angle))), float(np.mean(kappa_g * np.sin(angle)))
+    if np.hypot(a, b) <= 1e-9 * float(np.mean(np.abs(kappa_g))):
+        return 0.0
+    return float(np.arctan2(b, a))
+
+
 def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
                  gauge: np.ndarray | None = None, continuation: tuple[int, ...] = (1, 4, 16, 64),
                  inflections: np.ndarray | None = None) -> np.ndarray:
@@ -183,8 +198,11 @@ def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
     with, for ``z = eps cos(n phi)`` on a cylinder, ``tau = eps n (n^2 - 1) sin(n phi)``
     and total curvature ``2 pi (1 + eps^2 n^2 (n^2 - 1) / 4)``, which must be
     ``2 pi / cos(gamma / 2) ~ 2 pi (1 + gamma^2 / 8)``: so
-    ``A = gamma sqrt((n^2 - 1) / 2)`` (``lobes`` = ``n``). From that guess,
-    Gauss-Newton on the six closure residuals over the torsion coefficients
+    ``A = gamma sqrt((n^2 - 1) / 2)`` (``lobes`` = ``n``). On a crease that is not a
+    circle the lobes sit where ``kappa_g``'s own ``n``-th harmonic peaks,
+    ``tau ~ A cos(n w s - phi)`` (:func:`harmonic_phase`; with no ``gauge``), so that
+    the start, like the fold, does not depend on where ``s = 0`` sits on the crease.
+    From that guess, Gauss-Newton on the six closure residuals over the torsion coefficients
     (``gauge``: indices held at their value), continued in ``gamma`` from 0 in
     ``1, 4, 16, 64`` steps until one converges to a frame that comes back to itself
     (not turned over: :attr:`ClosureResidual.turned`; from ``gamma ~ 3 pi / 4`` on, the
@@ -223,10 +241,14 @@ def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
         kappa_g = np.broadcast_to(crease.kappa_g(s), s.shape)
         shape = np.linalg.lstsq(basis.vander(s), kappa_g * crease.length / (2.0 * np.pi)
                                 * np.cos(lobes * turn), rcond=None)[0]
+    # the lobes where the crease's own lobes-th harmonic of kappa_g peaks (none on a
+    # circle): the same start relative to the crease wherever s = 0 sits on it
+    phase = 0.0 if fixed.size else harmonic_phase(closure.crease, lobes)
     for steps in continuation:
         amplitude = mean / steps * np.sqrt((lobes * lobes - 1) / 2.0)
         tau = np.zeros(basis.size)
-        tau[2 * lobes - 1] = amplitude
+        tau[2 * lobes - 1] = amplitude * np.cos(phase)
+        tau[2 * lobes] = amplitude * np.sin(phase)
         if shape is not None:  # along the turning angle, tau = 0 at the inflections
             tau = amplitude * shape
             tau[fixed] = 0.0

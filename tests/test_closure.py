@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from foldopt.basis import FourierBasis, basis_from_attrs
-from foldopt.closure import Closure, NoClosedFoldError, closed_start
+from foldopt.closure import Closure, NoClosedFoldError, closed_start, harmonic_phase
 from foldopt.crease import FlatCrease, Sheet, SheetError
 from foldopt.energy import EnergyModel
 from foldopt.surface import fold_crease_ode
@@ -150,6 +150,38 @@ def test_the_closed_start_closes_to_the_runge_kutta_tolerance(lobes):
     xyz, _ = fold_crease_ode(s, CIRCLE.kappa_g, lambda x: BASIS.evaluate(tau, x),
                              lambda x: BASIS.evaluate(gamma, x))
     assert np.ptp(xyz[:, 2]) > 0.05  # Fenchel: a folded circle leaves its plane
+
+
+def _oval(shift: float) -> FlatCrease:
+    """``kappa_g = 1 + 0.2 cos 2(s + shift)``: one closed oval, ``s = 0`` moved along it
+    by ``shift``."""
+    return FlatCrease.from_curvature(
+        lambda s: 1.0 + 0.2 * np.cos(2.0 * (np.asarray(s) + shift)),
+        lambda s: -0.4 * np.sin(2.0 * (np.asarray(s) + shift)), 0.0, 2 * np.pi, closed=True)
+
+
+def test_the_harmonic_phase_is_that_of_the_curvature():
+    """``0.2 cos(2 u + 2 c) = 0.2 cos(2 u - phi)`` with ``phi = -2 c`` (mod 2 pi); none on a
+    circle."""
+    assert harmonic_phase(CIRCLE, 2) == 0.0
+    for shift, phi in ((0.0, 0.0), (0.7, -1.4), (-1.2, 2.4)):
+        assert harmonic_phase(_oval(shift), 2) == pytest.approx(phi, abs=1e-12)
+
+
+@pytest.mark.parametrize("shift", [0.7, -1.2])
+def test_the_closed_start_of_a_shifted_oval_is_the_shifted_start(shift):
+    """The oval with ``s = 0`` moved by ``c`` starts from the same closed fold, moved:
+    ``tau_c(s) = tau_0(s + c)``. The lobes alone are placed by the curvature's phase;
+    the Newton steps from there differ a little (1e-2 of the amplitude here), where a
+    start placed at ``s = 0`` would differ by the whole amplitude."""
+    gamma = BASIS.constant(0.8)
+    tau0 = closed_start(Closure(_oval(0.0), BASIS), gamma)
+    tau = closed_start(Closure(_oval(shift), BASIS), gamma)
+    s = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    amplitude = np.abs(BASIS.evaluate(tau0, s)).max()
+    assert amplitude > 0.5
+    difference = np.abs(BASIS.evaluate(tau, s) - BASIS.evaluate(tau0, s + shift)).max()
+    assert difference < 0.03 * amplitude
 
 
 def test_the_closed_start_of_a_crease_with_inflections_is_feasible_on_a_narrow_sheet():
