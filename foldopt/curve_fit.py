@@ -248,8 +248,17 @@ def _periodic_interpolate(func, period: float, *, scale: float = 0.0, start: int
     """Fourier coefficients (constant, cos/sin pairs) of a smooth ``period``-periodic
     ``func`` (values ``(N, d)``), the number of samples doubled until the trailing
     eighth of the modes falls below 1e-14 of the largest or of ``scale`` (the size of
-    what it is added to), or ``limit`` samples."""
+    what it is added to), and the modes agree to that with those of half the samples,
+    or ``limit`` samples.
+
+    The second test is for symmetric curves: a shape with ``m``-fold symmetry has only
+    every ``m``-th mode, and a mirror symmetry only sines or only cosines, so the
+    trailing modes can be zeros and the Nyquist term blind to a sine while the modes
+    beyond still alias into the ones kept (a rounded square's arc-length map was taken
+    at 64 samples where it needs 512, and its turning missed ``2 pi`` by 8e-5).
+    """
     n = start
+    previous = None
     while True:
         s = np.arange(n) * (period / n)
         values = np.asarray(func(s), dtype=float).reshape(n, -1)
@@ -257,7 +266,9 @@ def _periodic_interpolate(func, period: float, *, scale: float = 0.0, start: int
         amp = np.abs(f).max(axis=1)
         top = max(2, (n // 2) // 8)
         big = max(amp.max(), scale, 1e-300)
-        if amp[-top:].max() <= 1e-14 * big or n >= limit:
+        converged = (amp[-top:].max() <= 1e-14 * big and previous is not None
+                     and np.abs(f[: n // 4] - previous[: n // 4]).max() <= 1e-14 * big)
+        if converged or n >= limit:
             modes = n // 2 - 1  # drop the Nyquist term
             keep = np.flatnonzero(amp[: modes + 1] > 1e-16 * big)
             modes = int(keep.max()) if keep.size else 0
@@ -266,6 +277,7 @@ def _periodic_interpolate(func, period: float, *, scale: float = 0.0, start: int
             coef[1::2] = 2.0 * f[1 : modes + 1].real
             coef[2::2] = -2.0 * f[1 : modes + 1].imag
             return coef
+        previous = f
         n *= 2
 
 

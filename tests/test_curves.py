@@ -19,7 +19,7 @@ from scipy.integrate import quad
 from scipy.special import fresnel
 
 from foldopt.crease import Sheet
-from foldopt.curve_fit import CurveError, fit_curve
+from foldopt.curve_fit import CurveError, _periodic_interpolate, fit_curve
 from foldopt.curve_io import load_curve, read_curve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -311,6 +311,25 @@ def test_refusals_name_the_file_and_what_to_do(name, kwargs, message):
         load_curve(DATA / name, **kwargs)
     text = str(info.value)
     assert text.startswith(str(DATA / name)) and "\n" not in text
+
+
+def test_periodic_interpolation_of_a_symmetric_function_is_not_fooled_by_its_zero_modes():
+    """``sum_k q^k sin(4 k s) = q sin 4s / (1 - 2 q cos 4s + q^2)``: only every fourth
+    mode, all sines, so at 64 samples the trailing modes are zero and the Nyquist term
+    sees no sine, while the modes beyond alias into the ones kept. The coefficients
+    must be the closed form's, ``b_4k = q^k``."""
+    q = 0.5
+
+    def func(s):
+        return (q * np.sin(4 * s) / (1 - 2 * q * np.cos(4 * s) + q * q))[:, None]
+
+    coef = _periodic_interpolate(func, 2 * np.pi)[:, 0]
+    modes = (coef.size - 1) // 2
+    exact = np.zeros(2 * modes + 1)
+    k = np.arange(1, modes // 4 + 1)
+    exact[2 * 4 * k] = q**k  # b_m at index 2 m
+    np.testing.assert_allclose(coef, exact, atol=1e-14)
+    assert modes >= 4 * 45  # q^45 ~ 3e-14: the series was followed that far
 
 
 def test_refusals_of_the_fit():
