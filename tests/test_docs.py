@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_license_is_the_mit_licence_pyproject_names():
     text = (ROOT / "LICENSE").read_text()
     assert text.startswith("MIT License")
-    assert 'license = { text = "MIT" }' in (ROOT / "pyproject.toml").read_text()
+    assert 'license = "MIT"' in (ROOT / "pyproject.toml").read_text()
 
 
 def test_changelog_lists_the_current_file_formats():
