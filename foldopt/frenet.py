@@ -11,7 +11,7 @@ One step of length ``h`` from ``s_k`` (Magnus, two Gauss points ``s_k + g_i h``,
     w_k = h/2 (Omega_1 + Omega_2) + (sqrt(3)/12) h^2 Omega_1 x Omega_2,
     F_{k+1} = F_k exp([w_k]_x),
 
-and the step rotations multiplied by a parallel prefix product. Exact for a
+and the step rotations multiplied by a prefix product (a scan in blocks). Exact for a
 constant ``Omega`` (a helix). Two users: :mod:`foldopt.closure` (one loop, with the
 exact derivative of this discrete map) and :func:`foldopt.surface.fold_crease` (the
 folded crease on an output grid).
@@ -74,11 +74,24 @@ def exp_and_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def prefix_products(E: np.ndarray) -> np.ndarray:
-    """``Q_k = E_0 E_1 .. E_{k-1}`` for ``k = 0 .. n`` (``Q_0 = I``), ``(n + 1, 3, 3)``:
-    a Hillis-Steele scan, ``log2(n)`` batched products."""
-    Q = E.copy()
-    d = 1
-    while d < len(Q):
-        Q[d:] = Q[:-d] @ Q[d:]
-        d *= 2
-    return np.concatenate([np.eye(3)[None], Q])
+    """``Q_k = E_0 E_1 .. E_{k-1}`` for ``k = 0 .. n`` (``Q_0 = I``), ``(n + 1, 3, 3)``.
+
+    A scan in blocks of ``b = ceil(sqrt(n))``: the running products inside every block
+    at once (``b`` batched products), then the blocks' own running product (``n / b``
+    single ones), then each block times the product of the blocks before it (one
+    batched product): ``2 sqrt(n)`` small numpy calls and one large one.
+    """
+    n = len(E)
+    eye = np.eye(3)
+    if n == 0:
+        return eye[None].copy()
+    b = int(np.ceil(np.sqrt(n)))
+    m = -(-n // b)
+    P = np.concatenate([E, np.broadcast_to(eye, (m * b - n, 3, 3))]).reshape(m, b, 3, 3)
+    for j in range(1, b):
+        P[:, j] = P[:, j - 1] @ P[:, j]
+    before = np.empty((m, 3, 3))  # the product of the blocks before each block
+    before[0] = eye
+    for k in range(1, m):
+        before[k] = before[k - 1] @ P[k - 1, -1]
+    return np.concatenate([eye[None], (before[:, None] @ P).reshape(-1, 3, 3)[:n]])

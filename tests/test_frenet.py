@@ -3,7 +3,8 @@
 Independent checks: a helix (constant curvature and torsion) against its closed form,
 the frame turning about the fixed Darboux axis; varying fields against scipy's
 adaptive DOP853 (:func:`foldopt.surface.fold_crease_ode`) at a tight tolerance, both
-ways along the crease; the order of convergence (4) from two step sizes.
+ways along the crease; the order of convergence (4) from two step sizes; the scan of
+the step rotations against their product one at a time.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from foldopt.frenet import exp_and_jacobian, prefix_products
 from foldopt.surface import fold_crease, fold_crease_ode
 
 
@@ -92,3 +94,14 @@ def test_one_point_is_the_start():
     xyz, rows = fold_crease(np.array([1.5]), *_fields(), origin=np.ones(3))
     np.testing.assert_array_equal(xyz, np.ones((1, 3)))
     np.testing.assert_array_equal(rows, np.eye(3)[None])
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 7, 16, 1000, 1025])
+def test_the_prefix_products_are_the_running_product(n):
+    """The scan in blocks against the product taken one rotation at a time."""
+    w = np.random.default_rng(n).normal(size=(n, 3))
+    E = exp_and_jacobian(w)[0] if n else np.zeros((0, 3, 3))
+    running = [np.eye(3)]
+    for e in E:
+        running.append(running[-1] @ e)
+    np.testing.assert_allclose(prefix_products(E), np.array(running), atol=1e-12)
