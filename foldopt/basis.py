@@ -137,7 +137,7 @@ class LegendreBasis(Basis):
         evaluation): ``P_j = ((2j - 1) t P_(j-1) - (j - 1) P_(j-2)) / j``.
         """
         t = 2.0 * (np.asarray(s, dtype=float) - self.s0) / (self.s1 - self.s0) - 1.0
-        if t.size == 1:  # one point (an integrator's step): the same recurrence on floats
+        if t.size == 1:  # one point (a Newton step): the same recurrence on floats
             return np.array([self._point(float(t.flat[0]))])
         V = np.empty((self.size, t.size))
         V[0] = 1.0
@@ -214,7 +214,7 @@ class FourierBasis(Basis):
         """``(len(s), size)``: ``1, cos(w u), sin(w u), cos(2 w u), ...`` (the harmonics
         by the angle-addition recurrence from one ``cos``, ``sin`` pair)."""
         u = self.omega * (np.asarray(s, dtype=float) - self.s0)
-        if u.size == 1 and math.isfinite(u.flat[0]):  # one point (an integrator's step)
+        if u.size == 1 and math.isfinite(u.flat[0]):  # one point (a Newton step)
             return np.array([self._point(float(u.flat[0]))])
         V = np.empty((self.size, u.size))
         V[0] = 1.0

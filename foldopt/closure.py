@@ -33,7 +33,14 @@ from scipy.linalg import null_space
 
 from foldopt.basis import Basis
 from foldopt.crease import FlatCrease
-from foldopt.frenet import GAUSS, MAGNUS, exp_and_jacobian, prefix_products, step_vectors
+from foldopt.frenet import (
+    GAUSS,
+    exp_and_jacobian,
+    omega,
+    prefix_products,
+    step_jacobian,
+    step_vectors,
+)
 
 
 @dataclass(frozen=True)
@@ -96,8 +103,7 @@ class Closure:
         half = 0.5 * (self.V @ gamma_coeffs)
         cos_half = np.cos(half)
         kappa = self.kappa_g / cos_half
-        Omega = np.zeros((2 * n, 3))
-        Omega[:, 0], Omega[:, 2] = tau, kappa
+        Omega = omega(tau, kappa)
         O1, O2 = Omega[0::2], Omega[1::2]
         w = step_vectors(h, O1, O2)
         E, J = exp_and_jacobian(w)
@@ -110,19 +116,9 @@ class Closure:
         cos_angle = 0.5 * (float(np.trace(P)) - 1.0)
         if not jacobian:
             return ClosureResidual(residual, None, cos_angle)
-        # d w_k by (tau, kappa) at the two Gauss points, (steps, 3, 4): columns
-        # (tau_1, kappa_1, tau_2, kappa_2); e_1 x v = (0, -v_z, v_y), e_3 x v = (-v_y, v_x, 0)
+        # d w_k by (tau, kappa) at the two Gauss points, (steps, 3, 4)
         size = self.basis.size
-        c = MAGNUS * h * h
-        dw = np.zeros((n, 3, 4))
-        for col, (other, sign) in enumerate(((O2, 1.0), (O1, -1.0))):
-            t_col, k_col = 2 * col, 2 * col + 1
-            dw[:, 0, t_col] = 0.5 * h
-            dw[:, 1, t_col] = -sign * c * other[:, 2]
-            dw[:, 2, t_col] = sign * c * other[:, 1]
-            dw[:, 0, k_col] = -sign * c * other[:, 1]
-            dw[:, 1, k_col] = sign * c * other[:, 0]
-            dw[:, 2, k_col] = 0.5 * h
+        dw = step_jacobian(h, O1, O2)
         # a_k = Q_k J_l(w_k) dw_k, then by the coefficients through (tau, kappa) at the
         # Gauss points: kappa = kappa_g / cos(gamma / 2)
         a = (Q[:-1] @ J) @ dw  # (steps, 3, 4)
@@ -201,7 +197,9 @@ def closed_start(closure: Closure, gamma_coeffs: np.ndarray, *, lobes: int = 2,
     ``A = gamma sqrt((n^2 - 1) / 2)`` (``lobes`` = ``n``). On a crease that is not a
     circle the lobes sit where ``kappa_g``'s own ``n``-th harmonic peaks,
     ``tau ~ A cos(n w s - phi)`` (:func:`harmonic_phase`; with no ``gauge``), so that
-    the start, like the fold, does not depend on where ``s = 0`` sits on the crease.
+    the start, like the fold, does not depend on where ``s = 0`` sits on the crease
+    (where the crease has that harmonic; the guess along the turning angle below is
+    still placed from ``s0``).
     From that guess, Gauss-Newton on the six closure residuals over the torsion coefficients
     (``gauge``: indices held at their value), continued in ``gamma`` from 0 in
     ``1, 4, 16, 64`` steps until one converges to a frame that comes back to itself

@@ -238,7 +238,7 @@ class FlatCrease:
         table = self.table
         if table is None:
             return np.broadcast_to(self.kappa_g(s), s.shape)
-        if s.size == 1 and np.isfinite(s.flat[0]):  # one point (an integrator's step)
+        if s.size == 1 and np.isfinite(s.flat[0]):  # one point (a Newton step)
             return np.full(s.shape, table.at(float(self.wrap(s).flat[0]), 3))
         return table(self.wrap(s).ravel())[:, 3].reshape(s.shape)  # d theta / ds
 

@@ -42,6 +42,13 @@ def skew(w: np.ndarray) -> np.ndarray:
     return out
 
 
+def omega(tau: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+    """The body angular velocity ``Omega = (tau, 0, kappa)`` at each point, ``(n, 3)``."""
+    out = np.zeros((np.size(tau), 3))
+    out[:, 0], out[:, 2] = tau, kappa
+    return out
+
+
 def step_vectors(h: np.ndarray | float, O1: np.ndarray, O2: np.ndarray) -> np.ndarray:
     """The Magnus step vectors ``w_k`` (``(n, 3)``) from ``Omega`` at each step's two
     Gauss points ``O1, O2`` (``(n, 3)``) and the step lengths ``h`` (scalar or ``(n,)``;
@@ -49,6 +56,49 @@ def step_vectors(h: np.ndarray | float, O1: np.ndarray, O2: np.ndarray) -> np.nd
     h = np.asarray(h, dtype=float)
     h = h[:, None] if h.ndim else h
     return 0.5 * h * (O1 + O2) + MAGNUS * h * h * cross(O1, O2)
+
+
+def step_jacobian(h: np.ndarray | float, O1: np.ndarray, O2: np.ndarray) -> np.ndarray:
+    """The derivative of :func:`step_vectors` by ``(tau_1, kappa_1, tau_2, kappa_2)``,
+    ``Omega``'s two free components at the two Gauss points: ``(n, 3, 4)``.
+
+    ``d w = h/2 (dO1 + dO2) + c (dO1 x O2 - dO2 x O1)``, ``c = sqrt(3)/12 h^2``, with
+    ``e_1 x v = (0, -v_z, v_y)`` and ``e_3 x v = (-v_y, v_x, 0)``.
+    """
+    h = np.asarray(h, dtype=float)
+    c = MAGNUS * h * h
+    dw = np.zeros((len(O1), 3, 4))
+    for col, (other, sign) in enumerate(((O2, 1.0), (O1, -1.0))):
+        t_col, k_col = 2 * col, 2 * col + 1
+        dw[:, 0, t_col] = 0.5 * h
+        dw[:, 1, t_col] = -sign * c * other[:, 2]
+        dw[:, 2, t_col] = sign * c * other[:, 1]
+        dw[:, 0, k_col] = -sign * c * other[:, 1]
+        dw[:, 1, k_col] = sign * c * other[:, 0]
+        dw[:, 2, k_col] = 0.5 * h
+    return dw
+
+
+def _rodrigues(w: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    t2 = np.einsum("ij,ij->i", w, w)
+    t = np.sqrt(t2)
+    small = t < 1e-4
+    ts = np.where(small, 1.0, t)
+    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(ts) / ts)
+    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / ts**2)
+    K = skew(w)
+    K2 = K @ K
+    eye = np.eye(3)
+    E = eye + a[:, None, None] * K + b[:, None, None] * K2
+    if not jacobian:
+        return E, None
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / ts**3)
+    return E, eye + b[:, None, None] * K + c[:, None, None] * K2
+
+
+def rotation_exp(w: np.ndarray) -> np.ndarray:
+    """``exp([w]_x)`` of each row of ``w`` (Rodrigues; :func:`exp_and_jacobian`)."""
+    return _rodrigues(w, False)[0]
 
 
 def exp_and_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -59,18 +109,8 @@ def exp_and_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     (series for small ``t``).
     """
-    t2 = np.einsum("ij,ij->i", w, w)
-    t = np.sqrt(t2)
-    small = t < 1e-4
-    ts = np.where(small, 1.0, t)
-    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(ts) / ts)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / ts**2)
-    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / ts**3)
-    K = skew(w)
-    K2 = K @ K
-    eye = np.eye(3)
-    return (eye + a[:, None, None] * K + b[:, None, None] * K2,
-            eye + b[:, None, None] * K + c[:, None, None] * K2)
+    E, J = _rodrigues(w, True)
+    return E, J
 
 
 def prefix_products(E: np.ndarray) -> np.ndarray:

@@ -22,10 +22,18 @@ Function = Callable[[np.ndarray], np.ndarray]
 
 #: the largest turn of the Frenet frame in one step of :func:`fold_crease` (radians).
 #: In ``benchmarks/bench_fold.py`` the folded crease then agrees with an adaptive DOP853
-#: integration at ``rtol = 1e-13`` to 7e-13 of its length and 4e-12 in the frame: 1.6
-#: to 77 times closer than DOP853 at ``rtol = 1e-11`` (``docs/dev/performance.md``, "The
-#: folded crease by the Magnus method")
+#: integration at ``rtol = 1e-13`` to 7e-13 of its length and 4e-12 in the frame: at
+#: least 1.5 to 77 times closer than DOP853 at ``rtol = 1e-11`` (at least: where the
+#: Magnus error is below the reference's own, the reference's is what is measured;
+#: ``docs/dev/performance.md``, "The folded crease by the Magnus method")
 MAX_TURN = 0.005
+#: points at which the angular speed ``|Omega|`` is taken to set the steps (at least two
+#: in every interval of the grid, and both its ends)
+PROBES = 256
+#: the most steps of one :func:`fold_crease` (about 70 MB of arrays); past it, near a
+#: fold angle of ``pi`` where ``kappa = kappa_g / cos(gamma / 2)`` grows without bound,
+#: the steps are made longer instead
+MAX_STEPS = 1 << 17
 
 
 def _kappa(x: np.ndarray, kappa_g: Function, gamma: Function) -> np.ndarray:
@@ -34,10 +42,12 @@ def _kappa(x: np.ndarray, kappa_g: Function, gamma: Function) -> np.ndarray:
 
 
 def _omega(x: np.ndarray, kappa_g: Function, tau: Function, gamma: Function) -> np.ndarray:
-    """``Omega = (tau, 0, kappa)`` at ``x``, ``(len(x), 3)``."""
-    out = np.zeros((x.size, 3))
-    out[:, 0] = tau(x)
-    out[:, 2] = _kappa(x, kappa_g, gamma)
+    """``Omega = (tau, 0, kappa)`` at ``x``, ``(len(x), 3)``; raises where it is not
+    finite (the fold angle at ``pi``, a field that is not defined there)."""
+    out = frenet.omega(np.broadcast_to(tau(x), x.shape), _kappa(x, kappa_g, gamma))
+    if not np.all(np.isfinite(out)):
+        raise RuntimeError("Frenet-Serret integration failed: the curvature or the torsion "
+                           "of the folded crease is not finite on its grid")
     return out
 
 
@@ -55,11 +65,13 @@ def fold_crease(
     method (:mod:`foldopt.frenet`), all steps at once.
 
     Each interval of ``s`` is cut into equal steps, as many as keep the frame's turn
-    in a step below ``max_turn`` (the angular speed ``|Omega|`` taken at the grid's
-    points and midpoints). The position follows ``X' = T`` by the corrected
-    trapezoid rule of each step, ``h/2 (T_k + T_{k+1}) + h^2/12 (T'_k - T'_{k+1})``
-    with ``T' = kappa n`` (Euler-Maclaurin; also ``O(h^4)``). The reference it is
-    tested against is :func:`fold_crease_ode`.
+    in a step below ``max_turn`` (at the angular speed ``|Omega|``, the largest at
+    ``PROBES`` points over the grid; at most ``MAX_STEPS`` steps in all). The fields
+    must be smooth: a kink in ``kappa_g`` costs the fourth order there. The position
+    follows ``X' = T`` by the corrected trapezoid rule of each step,
+    ``h/2 (T_k + T_{k+1}) + h^2/12 (T'_k - T'_{k+1})`` with ``T' = kappa n``
+    (Euler-Maclaurin; also ``O(h^4)``). The reference it is tested against is
+    :func:`fold_crease_ode`.
 
     Parameters
     ----------
@@ -77,18 +89,25 @@ def fold_crease(
     s = np.asarray(s, dtype=float)
     origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
     frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
+    if s.size == 0:
+        raise ValueError("fold_crease needs at least one point")
     if s.size == 1:
         return origin[None, :], frame[None, :, :]
     delta = np.diff(s)
-    probe = np.concatenate([s, s[:-1] + 0.5 * delta])
-    rate = float(np.sqrt((_omega(probe, kappa_g, tau, gamma) ** 2).sum(axis=1)).max())
+    # the angular speed: the largest |Omega| at PROBES points over the grid (both ends
+    # of every interval and points between them)
+    q = max(2, -(-PROBES // delta.size))
+    probe = s[:-1, None] + delta[:, None] * (np.arange(q + 1) / q)
+    rate = float(np.sqrt((_omega(probe.ravel(), kappa_g, tau, gamma) ** 2).sum(axis=1)).max())
     m = np.maximum(1, np.ceil(np.abs(delta) * rate / max_turn)).astype(int)
+    if m.sum() > MAX_STEPS:  # bounded memory near a fold angle of pi: coarser steps
+        m = np.maximum(1, (m * (MAX_STEPS / m.sum())).astype(int))
     first = np.cumsum(m) - m  # the first step of each interval
     h = np.repeat(delta / m, m)  # signed step lengths
     start = np.repeat(s[:-1], m) + (np.arange(h.size) - np.repeat(first, m)) * h
     ends = np.concatenate([start, s[-1:]])
     gauss = _omega((start[:, None] + h[:, None] * frenet.GAUSS).ravel(), kappa_g, tau, gamma)
-    E, _ = frenet.exp_and_jacobian(frenet.step_vectors(h, gauss[0::2], gauss[1::2]))
+    E = frenet.rotation_exp(frenet.step_vectors(h, gauss[0::2], gauss[1::2]))
     # F_k = F_0 Q_k (columns T, n, b), so the rows are Q_k^T times the start's rows
     rows = np.swapaxes(frenet.prefix_products(E), 1, 2) @ frame
     T = rows[:, 0]

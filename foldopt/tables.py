@@ -155,7 +155,7 @@ class HermiteTable:
 
     def at(self, u: float, column: int) -> float:
         """One ``column`` of :meth:`__call__` at one finite point ``u``, on Python floats
-        (an integrator's step: at one point numpy's calls cost ten times the arithmetic);
+        (a Newton step: at one point numpy's calls cost ten times the arithmetic);
         a table of one set of functions (not :meth:`stacked`). The same cell and powers;
         the six products summed in order."""
         x = (u - self.s0) * self.inv_h

@@ -1,9 +1,10 @@
 """Closed creases end to end: a circle (and an oval) folded in an annulus.
 
 Independent checks of a solved closed fold, against what the solver does not use:
-- closure: the folded crease of the result file (integrated by an adaptive
-  Runge-Kutta method, not by the optimizer's Magnus scheme) comes back to its
-  start, frame and position, to 1e-8;
+- closure: the folded crease of the result file (integrated on the output grid,
+  not by the optimizer's closure constraints; and against an adaptive Runge-Kutta
+  integration, which shares no code with them) comes back to its start, frame and
+  position, to 1e-8;
 - a folded circle is not planar (Fenchel): its height profile is not zero;
 - developability: ``det(T, d, d') = 0`` along the crease, by finite differences
   of the stored rulings;

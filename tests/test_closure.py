@@ -180,6 +180,9 @@ def test_the_closed_start_of_a_shifted_oval_is_the_shifted_start(shift):
     s = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
     amplitude = np.abs(BASIS.evaluate(tau0, s)).max()
     assert amplitude > 0.5
+    # the lobes at the curvature's peaks: tau largest where kappa_g is (s = -c, pi - c)
+    peaks = np.mod(np.array([-shift, np.pi - shift]), 2 * np.pi)
+    assert BASIS.evaluate(tau, peaks).min() > 0.9 * amplitude
     difference = np.abs(BASIS.evaluate(tau, s) - BASIS.evaluate(tau0, s + shift)).max()
     assert difference < 0.03 * amplitude
 

@@ -105,3 +105,45 @@ def test_the_prefix_products_are_the_running_product(n):
     for e in E:
         running.append(running[-1] @ e)
     np.testing.assert_allclose(prefix_products(E), np.array(running), atol=1e-12)
+
+
+def test_a_two_point_grid_follows_fields_that_vary_between_its_points():
+    """The steps are set by the angular speed between the grid's points too: ``kappa_g``
+    vanishes at both ends and midpoint of ``[0, pi]`` and is 3 between."""
+    kappa_g = lambda s: 3.0 * np.sin(2.0 * np.asarray(s)) ** 2  # noqa: E731
+    tau, gamma = _constant(0.2), _constant(0.5)
+    s = np.array([0.0, np.pi])
+    xyz, rows = fold_crease(s, kappa_g, tau, gamma)
+    ref_xyz, ref_rows = fold_crease_ode(s, kappa_g, tau, gamma, rtol=1e-13)
+    assert np.abs(xyz - ref_xyz).max() < 1e-11 * np.pi
+    assert np.abs(rows - ref_rows).max() < 1e-11
+
+
+def test_scalar_fields_a_repeated_point_and_a_straight_crease():
+    """Constant fields given as plain numbers, and a grid that repeats a point, give the
+    helix; no curvature and no torsion give the straight line ``X = s T0``."""
+    kappa_g, tau, gamma = 0.8, 0.6, 1.0
+    s = np.array([0.0, 1.0, 1.0, 2.5])
+    xyz, rows = fold_crease(s, lambda x: kappa_g, lambda x: tau, lambda x: gamma)
+    ref_xyz, ref_rows = _helix(s, kappa_g / np.cos(0.5 * gamma), tau, np.eye(3))
+    np.testing.assert_allclose(xyz, ref_xyz, atol=1e-12)
+    np.testing.assert_allclose(rows, ref_rows, atol=1e-13)
+    frame = _rotation(2)
+    xyz, rows = fold_crease(np.linspace(0, 3, 7), _constant(0.0), _constant(0.0),
+                            _constant(1.0), frame=frame)
+    np.testing.assert_allclose(xyz, np.linspace(0, 3, 7)[:, None] * frame[0], atol=1e-15)
+    np.testing.assert_allclose(rows, np.broadcast_to(frame, rows.shape), atol=1e-15)
+
+
+def test_fields_that_are_not_finite_are_refused_and_a_fold_angle_near_pi_stays_bounded():
+    s = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(RuntimeError, match="not finite"):
+        fold_crease(s, lambda x: np.where(x > 0.5, np.inf, 1.0), _constant(0.0),
+                    _constant(1.0))
+    with pytest.raises(ValueError, match="at least one point"):
+        fold_crease(np.array([]), *_fields())
+    # kappa = 1 / cos((pi - 1e-7) / 2) = 2e7: the steps are capped, the frame stays a frame
+    xyz, rows = fold_crease(s, _constant(1.0), _constant(0.0), _constant(np.pi - 1e-7))
+    assert np.all(np.isfinite(xyz))
+    np.testing.assert_allclose(rows @ np.swapaxes(rows, 1, 2),
+                               np.broadcast_to(np.eye(3), rows.shape), atol=1e-10)

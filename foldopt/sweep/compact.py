@@ -4,8 +4,8 @@
 degree of ``basis.degree: auto``, the continuation of closed creases and
 patterns, the time limit) followed by :func:`~foldopt.pipeline.result_of`,
 which evaluates the solution *and* the planar-uniform baseline on the output
-grid, each with its exits, its folded 3-D crease (an ODE integration at
-``rtol = 1e-11``) and its rulings. A compact sweep keeps one row per point:
+grid, each with its exits, its folded 3-D crease (a Magnus integration,
+:func:`foldopt.surface.fold_crease`) and its rulings. A compact sweep keeps one row per point:
 the energies, the baseline's energy, the outcome, the fold angle and torsion
 numbers of the shape, the ruling angles on the output grid and the
 coefficients. For one crease (open or closed) this module computes just that
