@@ -4,7 +4,7 @@
 # 0.1 apart, with a band 0.1 wide inside the first and 0.05 outside the last.
 # The solve starts from a saddle; where that start is infeasible on the whole
 # pattern it is grown circle by circle (the optimizer message says how). It
-# converges in about 1 min here; with creases.count=8 in about 2 min.
+# converges in about 11 s on a 2-core machine; with creases.count=8 in about 25 s.
 name: bauhaus_hat
 crease:
   kappa_g: 1            # the innermost circle, radius 1 ...
