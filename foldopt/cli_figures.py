@@ -52,14 +52,14 @@ def plot(
 ) -> None:
     """Draw the figures of one result, the overlays of several (labelled by what differs,
     named after the inputs), or a sweep.h5's figures."""
+    from foldopt import h5format
     from foldopt.store import ResultFileError
-    from foldopt.sweep import is_sweep_file
 
     for path in results:  # before anything opens them: a FIFO would hang the reader
         input_file(path)
     if out is not None:
         output_folder(out)
-    if len(results) == 1 and is_sweep_file(results[0]):
+    if len(results) == 1 and h5format.is_kind(results[0], h5format.SWEEP):
         from foldopt.cli_sweep import plot_sweep
 
         plot_sweep(results[0], out_dir=out, fmt=fmt, dpi=dpi)

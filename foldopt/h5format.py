@@ -78,6 +78,16 @@ def open_file(path: str | os.PathLike, error: type[Exception]) -> Any:
         raise error(f"{path}: not an HDF5 file or truncated ({exc})") from None
 
 
+def is_kind(path: str | os.PathLike, kind: FileType) -> bool:
+    """Whether ``path`` is a regular file of HDF5 of ``kind`` (by its type attribute;
+    False for anything else, without an error; a FIFO or a device is never opened)."""
+    try:
+        with open_file(path, FormatError) as f:
+            return file_type(f.attrs) == kind.name
+    except (FormatError, OSError, RuntimeError, ValueError):
+        return False
+
+
 def write_header(attrs: Any, kind: FileType) -> None:
     """Write ``kind``'s type and current version into ``attrs`` (a file's root attributes)."""
     attrs["format"] = kind.name

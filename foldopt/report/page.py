@@ -176,9 +176,9 @@ def write_report(source: str | os.PathLike, output: str | os.PathLike | None = N
     try:  # a result (the sweep code is imported only for what is not one)
         result = read_result(source)
     except ResultFileError as exc:
-        from foldopt.sweep import is_sweep_file
+        from foldopt import h5format
 
-        if not is_sweep_file(source):
+        if not h5format.is_kind(source, h5format.SWEEP):
             raise ReportError(str(exc)) from None
         from foldopt.report.sweep_page import sweep_page
 

@@ -41,7 +41,6 @@ import csv
 import json
 import math
 import os
-import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -250,25 +249,9 @@ def _write_rulings(f, w: _Writer, records: Records) -> None:
             ds.dims[last].attach_scale(ts)
 
 
-def _is_regular(path: Path) -> bool:
-    try:
-        return stat.S_ISREG(os.stat(path).st_mode)
-    except OSError:
-        return False
-
-
 def is_sweep_file(path: str | os.PathLike) -> bool:
-    """Whether ``path`` is a ``sweep.h5`` summary (and not a result file). Never opens
-    anything but a regular file (a FIFO would wait for a writer)."""
-    import h5py
-
-    if not _is_regular(Path(path)):
-        return False
-    try:
-        with h5py.File(path, "r") as f:
-            return h5format.file_type(f.attrs) == SWEEP_FORMAT
-    except (OSError, RuntimeError, ValueError):
-        return False
+    """Whether ``path`` is a ``sweep.h5`` summary (and not a result file)."""
+    return h5format.is_kind(path, h5format.SWEEP)
 
 
 @dataclass(frozen=True)
