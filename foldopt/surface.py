@@ -34,6 +34,9 @@ PROBES = 256
 #: fold angle of ``pi`` where ``kappa = kappa_g / cos(gamma / 2)`` grows without bound,
 #: the steps are made longer instead
 MAX_STEPS = 1 << 17
+#: the most the frame may turn along the grid (radians; ``|Omega|`` times the length):
+#: past it :func:`fold_crease` refuses (the spec allows 2000 for the flat crease)
+MAX_TURNING = 1e6
 
 
 def _kappa(x: np.ndarray, kappa_g: Function, gamma: Function) -> np.ndarray:
@@ -98,10 +101,16 @@ def fold_crease(
     # of every interval and points between them)
     q = max(2, -(-PROBES // delta.size))
     probe = s[:-1, None] + delta[:, None] * (np.arange(q + 1) / q)
-    rate = float(np.sqrt((_omega(probe.ravel(), kappa_g, tau, gamma) ** 2).sum(axis=1)).max())
-    m = np.maximum(1, np.ceil(np.abs(delta) * rate / max_turn)).astype(int)
+    at_probes = _omega(probe.ravel(), kappa_g, tau, gamma)
+    rate = float(np.hypot(at_probes[:, 0], at_probes[:, 2]).max())  # |Omega|, no overflow
+    if rate * float(np.abs(delta).sum()) > MAX_TURNING:
+        raise RuntimeError(f"Frenet-Serret integration failed: the frame of the folded "
+                           f"crease turns too fast to follow (|Omega| up to {rate:.3g} over "
+                           f"a length of {float(np.abs(delta).sum()):.3g})")
+    m = np.maximum(1.0, np.ceil(np.abs(delta) * rate / max_turn))
     if m.sum() > MAX_STEPS:  # bounded memory near a fold angle of pi: coarser steps
-        m = np.maximum(1, (m * (MAX_STEPS / m.sum())).astype(int))
+        m = np.maximum(1.0, np.floor(m * (MAX_STEPS / m.sum())))
+    m = m.astype(int)
     first = np.cumsum(m) - m  # the first step of each interval
     h = np.repeat(delta / m, m)  # signed step lengths
     start = np.repeat(s[:-1], m) + (np.arange(h.size) - np.repeat(first, m)) * h
@@ -115,6 +124,9 @@ def fold_crease(
     step = (0.5 * h[:, None] * (T[:-1] + T[1:])
             + (h * h / 12.0)[:, None] * (dT[:-1] - dT[1:]))
     xyz = np.concatenate([origin[None, :], origin + np.cumsum(step, axis=0)])
+    if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rows))):
+        raise RuntimeError("Frenet-Serret integration failed: the frame of the folded "
+                           "crease turns too fast to follow on its grid")
     at = np.concatenate([[0], np.cumsum(m)])
     return xyz[at], rows[at]
 

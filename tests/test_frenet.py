@@ -142,8 +142,11 @@ def test_fields_that_are_not_finite_are_refused_and_a_fold_angle_near_pi_stays_b
                     _constant(1.0))
     with pytest.raises(ValueError, match="at least one point"):
         fold_crease(np.array([]), *_fields())
-    # kappa = 1 / cos((pi - 1e-7) / 2) = 2e7: the steps are capped, the frame stays a frame
-    xyz, rows = fold_crease(s, _constant(1.0), _constant(0.0), _constant(np.pi - 1e-7))
+    with pytest.raises(RuntimeError, match="turns too fast"):
+        fold_crease(s, _constant(1.0), _constant(1e300), _constant(1.0))
+    # kappa = 1 / cos((pi - 1e-4) / 2) = 2e4: 4e6 steps capped at MAX_STEPS, the frame
+    # stays a frame
+    xyz, rows = fold_crease(s, _constant(1.0), _constant(0.0), _constant(np.pi - 1e-4))
     assert np.all(np.isfinite(xyz))
     np.testing.assert_allclose(rows @ np.swapaxes(rows, 1, 2),
                                np.broadcast_to(np.eye(3), rows.shape), atol=1e-10)
