@@ -27,8 +27,8 @@ Function = Callable[[np.ndarray], np.ndarray]
 #: Magnus error is below the reference's own, the reference's is what is measured;
 #: ``docs/dev/performance.md``, "The folded crease by the Magnus method")
 MAX_TURN = 0.005
-#: points at which the angular speed ``|Omega|`` is taken to set the steps (at least two
-#: in every interval of the grid, and both its ends)
+#: points at which the angular speed ``|Omega|`` is taken to set the steps, spread over
+#: the intervals of the grid (each one's ends and midpoint at least)
 PROBES = 256
 #: the most steps of one :func:`fold_crease` (about 70 MB of arrays); past it, near a
 #: fold angle of ``pi`` where ``kappa = kappa_g / cos(gamma / 2)`` grows without bound,
@@ -46,7 +46,7 @@ def _kappa(x: np.ndarray, kappa_g: Function, gamma: Function) -> np.ndarray:
 
 def _omega(x: np.ndarray, kappa_g: Function, tau: Function, gamma: Function) -> np.ndarray:
     """``Omega = (tau, 0, kappa)`` at ``x``, ``(len(x), 3)``; raises where it is not
-    finite (the fold angle at ``pi``, a field that is not defined there)."""
+    finite (a field not defined there)."""
     out = frenet.omega(np.broadcast_to(tau(x), x.shape), _kappa(x, kappa_g, gamma))
     if not np.all(np.isfinite(out)):
         raise RuntimeError("Frenet-Serret integration failed: the curvature or the torsion "
