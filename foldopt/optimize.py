@@ -106,10 +106,12 @@ class Problem:
         self.gauge = gauge
         #: the ruling angles that reach the edge of a wider target sheet (a widening step)
         self.reach = reach
-        self._last_closure: tuple[np.ndarray, ClosureResidual] | None = None
+        # the last point of each cache by its bytes (the point exactly; comparing bytes
+        # costs a microsecond where np.array_equal costs tens, at every SLSQP callback)
+        self._last_closure: tuple[bytes, ClosureResidual] | None = None
         self.size = tau_start.size
         self.x0 = tau_start if mode == "uniform" else np.concatenate([tau_start, gamma_start])
-        self._last: tuple[np.ndarray, Evaluation] | None = None
+        self._last: tuple[bytes, Evaluation] | None = None
         V = model.matrices[0]
         rows = np.concatenate([np.zeros_like(V), V], axis=1)
         self._gamma_rows = np.concatenate([rows, -rows])
@@ -123,12 +125,13 @@ class Problem:
     def at(self, x: np.ndarray) -> Evaluation:
         """One shared evaluation (energy, gradient, constraints) per point."""
         x = np.asarray(x, dtype=float)
-        if self._last is not None and np.array_equal(self._last[0], x):
+        key = x.tobytes()
+        if self._last is not None and self._last[0] == key:
             return self._last[1]
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _OutOfTime
         ev = self.model.evaluate(*self.unpack(x), gradient=True)
-        self._last = (x.copy(), ev)
+        self._last = (key, ev)
         return ev
 
     def _select(self, columns: np.ndarray) -> np.ndarray:
@@ -186,10 +189,11 @@ class Problem:
     def closure_at(self, x: np.ndarray) -> ClosureResidual:
         """The closure residuals and their Jacobian at ``x`` (cached per point)."""
         x = np.asarray(x, dtype=float)
-        if self._last_closure is not None and np.array_equal(self._last_closure[0], x):
+        key = x.tobytes()
+        if self._last_closure is not None and self._last_closure[0] == key:
             return self._last_closure[1]
         r = self.closure(*self.unpack(x), jacobian=True)
-        self._last_closure = (x.copy(), r)
+        self._last_closure = (key, r)
         return r
 
     def constraints(self) -> list[dict]:
