@@ -190,6 +190,29 @@ def _out_of_time(model: EnergyModel, scale: float, solution: Solution, target: f
                     tuple(scales), stopped=True)
 
 
+class _Counted:
+    """``solve_on`` adding up the iterations, evaluations and seconds of its solves, which
+    :meth:`report` puts on a continuation's fold (its last solve's alone say little of
+    what the continuation cost)."""
+
+    def __init__(self, solve_on: Callable[..., Solution]) -> None:
+        self.solve_on = solve_on
+        self.spent = [0, 0, 0.0]
+
+    def __call__(self, *args, **kwargs) -> Solution:
+        solution = self.solve_on(*args, **kwargs)
+        self.spent[0] += solution.iterations
+        self.spent[1] += solution.evaluations
+        self.spent[2] += solution.seconds
+        return solution
+
+    def report(self, widening: Widening) -> Widening:
+        iterations, evaluations, seconds = self.spent
+        return dataclasses.replace(widening, solution=dataclasses.replace(
+            widening.solution, iterations=iterations, evaluations=evaluations,
+            seconds=seconds))
+
+
 def solve_by_widening(
     model_at: Callable[[float], EnergyModel],
     solve_on: Callable[..., Solution],
@@ -235,7 +258,23 @@ def solve_by_widening(
         The start is infeasible even at :data:`SMALLEST_SCALE` of the width, or a
         widening step below :data:`SMALLEST_STEP` still is (the message says where), or
         the time limit came before a narrower sheet with a feasible start was solved.
+
+    The fold reports the iterations, evaluations and seconds of every solve on the way.
     """
+    counted = _Counted(solve_on)
+    return counted.report(_widen(model_at, counted, tau, gamma, step_margin=step_margin,
+                                 deadline=deadline, clock=clock, reach=reach,
+                                 start_margin=start_margin))
+
+
+def _widen(
+    model_at: Callable[[float], EnergyModel],
+    solve_on: Callable[..., Solution],
+    tau: np.ndarray, gamma: np.ndarray, *, step_margin: float,
+    deadline: float | None, clock: Callable[[], float] | None,
+    reach: bool, start_margin: float | None,
+) -> Widening:
+    """:func:`solve_by_widening`, with ``solve_on`` counted by it."""
     model_at = _Builds(model_at, deadline, time.perf_counter if clock is None else clock)
     scale = 1.0
     while True:
@@ -341,12 +380,25 @@ def solve_by_growing(
     pattern, the result is the fold of the creases solved so far (``Widening.stopped``;
     its model is that smaller pattern, its message says so).
 
+    The fold reports the iterations, evaluations and seconds of every solve on the way.
+
     Raises
     ------
     InfeasibleStartError
         As :func:`solve_by_widening`, for the first creases or for adding one (the
         message says which).
     """
+    counted = _Counted(solve_on)
+    return counted.report(_grow(model_at, count, counted, tau, gamma, first=first,
+                                deadline=deadline, clock=clock))
+
+
+def _grow(
+    model_at: Callable[[int, float, float], EnergyModel], count: int,
+    solve_on: Callable[..., Solution], tau: np.ndarray, gamma: np.ndarray, *,
+    first: int, deadline: float | None, clock: Callable[[], float] | None,
+) -> Widening:
+    """:func:`solve_by_growing`, with ``solve_on`` counted by it."""
     clock = time.perf_counter if clock is None else clock
     whole = model_at(count, 1.0, 1.0)
     try:

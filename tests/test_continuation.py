@@ -403,3 +403,35 @@ def test_the_time_limit_between_two_creases_gives_the_fold_so_far():
         if w.stopped:
             assert "grown one crease at a time and stopped" in w.solution.message
             assert not w.solution.success
+
+
+def _counting(solve_on):
+    """``solve_on`` that also counts the solves that returned (each stand-in solve
+    reports 1 iteration, 1 evaluation and 0.25 s)."""
+    calls = []
+
+    def counted(*args, **kwargs):
+        sol = solve_on(*args, **kwargs)
+        calls.append(sol)
+        return dataclasses.replace(sol, seconds=0.25)
+    return counted, calls
+
+
+def test_a_widened_or_grown_fold_reports_every_solve_on_the_way():
+    """The iterations, evaluations and seconds of the fold are those of all the solves
+    that ran (the widening's steps, a retried step, every crease added), not of the
+    last one alone."""
+    ends = {0.25: (0.3, "Optimization terminated successfully"),
+            0.5: (2.0, "Iteration limit reached")}
+    solve_on, calls = _counting(_solve_on(ends))
+    w = solve_by_widening(_Model, solve_on, np.array([0.5]), np.array([1.0]))
+    assert w.scales == (0.25, 0.375, 0.75, 1.0) and len(calls) == 5  # 0.5 failed
+    assert (w.solution.iterations, w.solution.evaluations) == (5, 5)
+    assert w.solution.seconds == pytest.approx(5 * 0.25)
+    from foldopt.continuation import solve_by_growing
+
+    solve_on, calls = _counting(_grown_solve_on())
+    w = solve_by_growing(_Grown, 4, solve_on, np.array([0.5]), np.array([1.0]))
+    assert w.first == 2 and len(calls) > 4
+    assert (w.solution.iterations, w.solution.evaluations) == (len(calls), len(calls))
+    assert w.solution.seconds == pytest.approx(0.25 * len(calls))
