@@ -766,7 +766,8 @@ def write_pattern_dxf(
 
     Drawn like :func:`write_pattern_svg` (true size for a result with units,
     ``unit_mm`` mm per model unit otherwise), x right and y up, with the
-    drawing units set to millimetres (``$INSUNITS = 4``, ``$MEASUREMENT`` metric).
+    drawing units set to millimetres (``$INSUNITS = 4``, ``$MEASUREMENT`` metric) and its
+    extents (``$EXTMIN``, ``$EXTMAX``, and the view) on the pattern.
     Layers (:data:`DXF_LAYERS`): ``outline`` (a closed polyline, two for a closed
     crease: the cut),
     ``crease`` (a polyline), ``rulings-left`` and ``rulings-right`` (one line
@@ -777,6 +778,7 @@ def write_pattern_dxf(
                          "SVG pattern (--pattern x.svg)")
     import ezdxf
     from ezdxf import units as dxf_units
+    from ezdxf import zoom
 
     result, unit_mm, unit = pattern_scale(result, unit_mm)
     path = Path(path)
@@ -800,6 +802,14 @@ def write_pattern_dxf(
         for _, seg in segments:
             a, b = mm(seg)
             msp.add_line(a, b, dxfattribs={"layer": f"rulings-{name}"})
+    # the drawing's extents, the modelspace's (ezdxf copies them into $EXTMIN and $EXTMAX
+    # when it saves; left alone they are +-1e20, which some CAD programs read as they
+    # are), and a view on them
+    drawn = np.concatenate([*loops, crease, *(seg for segs in lines.values() for _, seg in segs)])
+    low, high = drawn.min(axis=0) * unit_mm, drawn.max(axis=0) * unit_mm
+    msp.dxf.extmin = (float(low[0]), float(low[1]), 0.0)
+    msp.dxf.extmax = (float(high[0]), float(high[1]), 0.0)
+    zoom.window(msp, tuple(low), tuple(high))
     with atomic_path(path) as tmp:
         doc.saveas(tmp)
     return path

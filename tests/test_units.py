@@ -468,6 +468,12 @@ def test_svg_dxf_fold_are_true_size(tmp_path, app, pp_mm):
     assert np.ptp(outline, axis=0) == pytest.approx([180, 180], abs=1e-6)
     line = np.array(msp.query('LWPOLYLINE[layer=="crease"]')[0].get_points("xy"))
     assert np.linalg.norm(line[-1] - line[0]) == pytest.approx(100 * math.sqrt(2), abs=1e-6)
+    # the extents are those of every vertex drawn (ezdxf leaves them at +-1e20)
+    drawn = np.concatenate(
+        [np.array(e.get_points("xy")) for e in msp.query("LWPOLYLINE")]
+        + [np.array([tuple(e.dxf.start)[:2], tuple(e.dxf.end)[:2]]) for e in msp.query("LINE")])
+    assert tuple(doc.header["$EXTMIN"])[:2] == pytest.approx(tuple(drawn.min(axis=0)), abs=1e-9)
+    assert tuple(doc.header["$EXTMAX"])[:2] == pytest.approx(tuple(drawn.max(axis=0)), abs=1e-9)
     data = json.loads(fold.read_text())
     assert data["frame_unit"] == "mm"
     assert np.ptp(np.array(data["vertices_coords"]), axis=0) == pytest.approx([180, 180],
