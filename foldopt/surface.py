@@ -54,6 +54,19 @@ def _omega(x: np.ndarray, kappa_g: Function, tau: Function, gamma: Function) -> 
     return out
 
 
+def _start(s: np.ndarray, origin: np.ndarray | None, frame: np.ndarray | None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid, start point (default 0) and start frame rows (default the identity) of
+    :func:`fold_crease` and :func:`fold_crease_ode` as float arrays; an empty grid is
+    refused."""
+    s = np.asarray(s, dtype=float)
+    if s.size == 0:
+        raise ValueError("fold_crease needs at least one point")
+    origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+    frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
+    return s, origin, frame
+
+
 def fold_crease(
     s: np.ndarray,
     kappa_g: Function,
@@ -89,11 +102,7 @@ def fold_crease(
     position : (len(s), 3)
     frame : (len(s), 3, 3), rows T, n, b.
     """
-    s = np.asarray(s, dtype=float)
-    origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
-    frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
-    if s.size == 0:
-        raise ValueError("fold_crease needs at least one point")
+    s, origin, frame = _start(s, origin, frame)
     if s.size == 1:
         return origin[None, :], frame[None, :, :]
     delta = np.diff(s)
@@ -146,9 +155,7 @@ def fold_crease_ode(
     ``rtol`` its tolerance, ``atol = rtol / 100``)."""
     from scipy.integrate import solve_ivp  # here: no solve imports scipy.integrate
 
-    s = np.asarray(s, dtype=float)
-    origin = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
-    frame = np.eye(3) if frame is None else np.asarray(frame, dtype=float)
+    s, origin, frame = _start(s, origin, frame)
 
     def rhs(x, y):
         at = np.array([x])  # one point: the callables' one-point paths
