@@ -268,9 +268,8 @@ def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as
 
     try:
         spec = load_spec(spec_path, overrides or ())
-    except SpecError as exc:
-        text = str(exc)  # file-level problems already name the file
-        raise fail(text if text.startswith(str(spec_path)) else f"{spec_path}: {text}") from None
+    except SpecError as exc:  # named by the --set it comes from, else by the spec file
+        raise fail(exc.where(str(spec_path))) from None
     path = output if output is not None else default_output(spec.name)
     output_file(path, inputs=[spec_path], replaceable=is_result_file, force=force)
     if path.suffix.lower() not in RESULT_SUFFIXES:

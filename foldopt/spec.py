@@ -68,6 +68,7 @@ __all__ = [
     "parse_overrides",
     "parse_spec",
     "spec_from_yaml",
+    "with_overrides",
 ]
 
 FOLD_MODES: tuple[str, ...] = MODES
@@ -158,19 +159,40 @@ class SpecError(ValueError):
     problem : str
         What is wrong and what is expected.
 
+    override : str, optional
+        The ``KEY=VALUE`` override (``--set``) the problem comes from, if it does.
+
     Attributes
     ----------
     key : str
         Dotted path of the offending entry, or ``""``.
     problem : str
         The message without the key.
+    override : str or None
+        The override the problem comes from, or None (the spec's own text).
     """
 
-    def __init__(self, key: str, problem: str) -> None:
-        shown = key if key.isprintable() else repr(key)  # control characters, visibly
-        super().__init__(f"{shown}: {problem}" if key else problem)
+    def __init__(self, key: str, problem: str, *, override: str | None = None) -> None:
+        super().__init__(f"override {override!r}: {self.located(key, problem)}"
+                         if override is not None else self.located(key, problem))
         self.key = key
         self.problem = problem
+        self.override = override
+
+    @staticmethod
+    def located(key: str, problem: str) -> str:
+        """``key: problem`` (just ``problem`` without a key)."""
+        shown = key if key.isprintable() else repr(key)  # control characters, visibly
+        return f"{shown}: {problem}" if key else problem
+
+    def where(self, source: str) -> str:
+        """The message for a command line, prefixed by where the problem is: the
+        ``--set`` option it comes from, else ``source`` (the spec file)."""
+        if self.override is not None:
+            shown = self.override if self.override.isprintable() else repr(self.override)
+            return f"--set {shown}: {self.located(self.key, self.problem)}"
+        text = str(self)
+        return text if text.startswith(source) else f"{source}: {text}"
 
 
 # --------------------------------------------------------------------------------------
@@ -1438,19 +1460,51 @@ def parse_overrides(items: Sequence[str]) -> list[tuple[str, Any]]:
     overrides: list[tuple[str, Any]] = []
     for item in items:
         if not isinstance(item, str) or "=" not in item:
-            raise SpecError("", f"override {item!r}: expected KEY=VALUE, e.g. material.K=10")
+            raise SpecError("", "expected KEY=VALUE, e.g. material.K=10", override=str(item))
         key, _, text = item.partition("=")
         key = key.strip()
         if not key or any(not part for part in key.split(".")):
-            raise SpecError("", f"override {item!r}: expected KEY=VALUE, e.g. material.K=10")
+            raise SpecError("", "expected KEY=VALUE, e.g. material.K=10", override=item)
         if not text.strip():
-            raise SpecError(key, f"override {item!r} has an empty value")
+            raise SpecError(key, "empty value", override=item)
         try:
-            value = _yaml_load(text, f"override {item!r}")
+            value = _yaml_load(text, "value")
         except SpecError as error:
-            raise SpecError(key, error.problem) from None
+            raise SpecError(key, error.problem, override=item) from None
         overrides.append((key, value))
     return overrides
+
+
+def with_overrides(mapping: Mapping | None, items: Sequence[str], *,
+                   default_name: str = "foldopt", base_dir: Path | None = None) -> Spec:
+    """The spec ``mapping`` with the ``KEY=VALUE`` overrides ``items`` applied, validated.
+
+    A problem that comes from an override (its text, its key, or the value it sets) is
+    a :class:`SpecError` whose ``override`` names it; the others are the spec's own.
+    """
+    pairs = []
+    for item in items:
+        key, value = parse_overrides([item])[0]
+        try:
+            mapping = apply_overrides(mapping, [(key, value)])
+        except SpecError as error:
+            raise SpecError(error.key, error.problem, override=item) from None
+        pairs.append((key, item))
+    try:
+        return parse_spec(mapping or {}, default_name=default_name, base_dir=base_dir)
+    except SpecError as error:
+        for key, item in reversed(pairs):  # the last override of a key is what counts
+            if _same_entry(error.key, key):
+                raise SpecError(error.key, error.problem, override=item) from None
+        raise
+
+
+def _same_entry(problem_key: str, override_key: str) -> bool:
+    """Whether a problem at ``problem_key`` lies in what ``override_key`` sets."""
+    if not problem_key:
+        return False
+    return (problem_key == override_key or problem_key.startswith(override_key + ".")
+            or problem_key.startswith(override_key + "["))
 
 
 def apply_overrides(mapping: Mapping | None, overrides: Sequence) -> dict:
@@ -1565,7 +1619,7 @@ def spec_from_yaml(
     Spec
         The validated spec.
     """
-    parsed = parse_overrides(list(overrides))
+    parse_overrides(list(overrides))  # malformed overrides first: before reading the text
     data = _yaml_load(text, source)
     if data is None:
         raise SpecError(
@@ -1575,8 +1629,8 @@ def spec_from_yaml(
         raise SpecError(
             "", f"{source}: the spec must be a YAML mapping of sections, got {_describe(data)}"
         )
-    return parse_spec(apply_overrides(data, parsed), default_name=default_name,
-                      base_dir=base_dir)
+    return with_overrides(data, list(overrides), default_name=default_name,
+                          base_dir=base_dir)
 
 
 def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> Spec:

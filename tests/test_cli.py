@@ -106,6 +106,19 @@ def test_bad_input_exit_2_nothing_written(spec, tmp_path, override, words):
                    and p.name != "small.yaml")
 
 
+@pytest.mark.parametrize(("override", "where"), [
+    ("materal.K=10", "--set materal.K=10: materal: unknown key"),
+    ("material.gamma0=4", "--set material.gamma0=4: material.gamma0: must be in (0, pi)"),
+    ("nonsense", "--set nonsense: expected KEY=VALUE"),
+])
+def test_override_problems_are_blamed_on_the_override(spec, tmp_path, override, where):
+    result = runner.invoke(app, ["solve", str(spec), "-o", str(tmp_path / "a.h5"),
+                                 "--set", "basis.degree=3", "--set", override])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith(f"error: {where}"), result.stderr
+    assert str(spec) not in result.stderr  # the spec file is not at fault
+
+
 def test_missing_spec_and_bad_result_file(tmp_path):
     result = runner.invoke(app, ["solve", str(tmp_path / "absent.yaml")])
     assert result.exit_code == 2

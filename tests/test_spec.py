@@ -390,6 +390,37 @@ def test_override_invalid_value_is_validated():
     assert info.value.key == "material.gamma0"
 
 
+@pytest.mark.parametrize(
+    ("items", "blamed", "key"),
+    [
+        (["material.K=3", "materail.K=10"], "materail.K=10", "materail"),  # unknown path
+        (["material.gamma0=4"], "material.gamma0=4", "material.gamma0"),  # invalid value
+        (["material.gamma0=1", "material.gamma0=4"], "material.gamma0=4", "material.gamma0"),
+        (["material.K=abc"], "material.K=abc", "material.K"),  # not a number
+        (["material.K"], "material.K", ""),  # malformed
+        (["material.K=[1"], "material.K=[1", "material.K"),  # not YAML
+        (["sheet.width=-1"], "sheet.width=-1", "sheet.width"),
+        (["material={K: 1}"], "material={K: 1}", "material.gamma0"),  # a whole section
+    ],
+)
+def test_override_problems_name_the_override(items, blamed, key):
+    with pytest.raises(SpecError) as info:
+        spec_from_yaml(FULL, items)
+    error = info.value
+    assert (error.override, error.key) == (blamed, key)
+    assert str(error).startswith(f"override {blamed!r}: ")
+    assert error.where("fold.yaml").startswith(f"--set {blamed}: ")
+
+
+@pytest.mark.parametrize("text", [FULL.replace("K: 50", "K: -1"), "crease: [1]\n"])
+def test_spec_problems_are_not_blamed_on_overrides(text):
+    with pytest.raises(SpecError) as info:  # the spec's own error, an override elsewhere
+        spec_from_yaml(text, ["basis.degree=3"])
+    assert info.value.override is None
+    assert info.value.where("fold.yaml").startswith("fold.yaml: ")
+    assert not str(info.value).startswith("override")
+
+
 def test_override_creates_sections_and_replaces_whole_sections():
     data = apply_overrides({}, parse_overrides(["solver.maxiter=5", "crease={kappa_g: 1}"]))
     assert data == {"solver": {"maxiter": 5}, "crease": {"kappa_g": 1}}

@@ -30,7 +30,14 @@ from pathlib import Path
 from typing import Any, overload
 
 from foldopt.conventions import is_valid_name
-from foldopt.spec import Spec, SpecError, apply_overrides, parse_overrides, parse_spec
+from foldopt.spec import (
+    Spec,
+    SpecError,
+    apply_overrides,
+    parse_overrides,
+    parse_spec,
+    with_overrides,
+)
 from foldopt.specfile import load_spec_file
 from foldopt.sweep.axes import (
     Axis,
@@ -351,10 +358,11 @@ def plan_sweep(
         zipped = bool(section.get("zip", False))
     axes = _axes(section, grids, zipped)
     try:
+        base_spec = with_overrides(base, list(overrides), default_name=path.stem,
+                                   base_dir=path.parent)
         base = apply_overrides(base, parse_overrides(list(overrides)))
-        base_spec = parse_spec(base, default_name=path.stem, base_dir=path.parent)
     except SpecError as exc:
-        raise SweepError(f"{path}: {exc}") from None
+        raise SweepError(exc.where(str(path))) from None
     for a in axes:
         try:
             apply_overrides(base, [(a.key, a.values[0])])
