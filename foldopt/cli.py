@@ -9,6 +9,7 @@ stderr, no traceback.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import tempfile
@@ -258,6 +259,29 @@ def solve(
         raise fail(f"{INTERRUPTED}; nothing was written", EXIT_INTERRUPTED) from None
 
 
+class SolveProgress:
+    """The progress line of a solve: the optimizer's iterations counted over every
+    solve of the run (the degrees of ``basis.degree: auto``, the steps of a widening),
+    and the last iterate's energy, where it is a fold (the optimizer's callback gives
+    NaN past an edge of regression or a bound of ``gamma``,
+    :meth:`foldopt.optimize.Problem.feasible_energy`)."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.iterations = 0
+        self.energy = math.nan
+
+    def __call__(self, iteration: int, energy: float) -> None:
+        self.iterations += 1  # the optimizer's own count starts again with each solve
+        self.energy = energy
+
+    @property
+    def text(self) -> str:
+        energy = (f"energy {self.energy:.8g}" if math.isfinite(self.energy)
+                  else "this iterate outside the constraints")
+        return f"{self.what}: {self.iterations} iterations, {energy}"
+
+
 def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as_json: bool,
            quiet: bool, check_degree: bool, report: bool, force: bool) -> None:
     from foldopt.crease import SheetError
@@ -281,13 +305,12 @@ def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as
 
     show = not quiet and not as_json and err.is_terminal
     status = err.status(f"solving {spec.name} ({spec.fold.mode})") if show else None
-    iterations = [0]
+    counter = SolveProgress(f"solving {spec.name} ({spec.fold.mode})")
 
     def progress(iteration: int, energy: float) -> None:
-        iterations[0] = iteration
+        counter(iteration, energy)
         if status is not None:
-            status.update(f"solving {spec.name} ({spec.fold.mode}): iteration {iteration}, "
-                          f"energy {energy:.8g}")
+            status.update(counter.text)
 
     try:
         if status is not None:

@@ -134,6 +134,14 @@ class Problem:
         self._last = (key, ev)
         return ev
 
+    def feasible_energy(self, x: np.ndarray) -> float:
+        """The energy at ``x``, or NaN where ``x`` is no fold: a ruling past its edge of
+        regression (``upsilon_exit < 0``) or ``gamma`` outside its bounds. (An iterate
+        may sit a little inside ``margin``: SLSQP restores it.)"""
+        ev = self.at(x)
+        g = self.model.inequalities(ev, 0.0)  # one crease or a pattern alike
+        return float(ev.total) if np.all(g >= -START_TOL) else float("nan")
+
     def _select(self, columns: np.ndarray) -> np.ndarray:
         """Derivatives by [tau, gamma] coefficients -> by the free variables."""
         return columns[..., :self.size] if self.mode == "uniform" else columns
@@ -242,7 +250,10 @@ def solve(
     margin : float
         Required ``upsilon_exit`` on every ruling.
     maxiter, ftol : SLSQP's iteration limit and tolerance.
-    callback : called as ``callback(iteration, energy)`` after each iteration.
+    callback : called as ``callback(iteration, energy)`` after each iteration; the
+        energy is NaN where the iterate is no fold (SLSQP's iterates may pass an edge
+        of regression on the way; energies there mean nothing), see
+        :meth:`Problem.feasible_energy`.
     closure : for a closed crease, the closure residuals (six equality
         constraints; :mod:`foldopt.closure`); the start must be closed.
     gauge : linear equality rows on ``concatenate([tau, gamma])`` that fix a free
@@ -293,7 +304,7 @@ def solve(
         iteration[0] += 1
         last_x[0] = np.array(xk, dtype=float)
         if callback is not None:
-            callback(iteration[0], problem.at(xk).total)
+            callback(iteration[0], problem.feasible_energy(xk))
         if time_limit is not None and time.perf_counter() - t_begin > time_limit:
             timed_out[0] = True
             raise StopIteration

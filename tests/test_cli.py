@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import h5py
 import pytest
@@ -220,3 +221,15 @@ def test_info_on_a_sweep_points_to_its_summary(spec, tmp_path):
     assert f"foldopt plot {folder / 'sweep.h5'}" in result.stdout
     info = json.loads(runner.invoke(app, ["info", str(folder / "sweep.h5"), "--json"]).stdout)
     assert info["summary_csv"] == str(folder / "summary.csv") and info["points"] == 2
+
+
+def test_solve_progress_counts_every_solve_and_hides_non_folds():
+    from foldopt.cli import SolveProgress
+
+    progress = SolveProgress("solving a (natural)")
+    for iteration, energy in [(1, 3.5), (2, 2.25), (1, 9.0), (2, math.nan)]:  # two solves
+        progress(iteration, energy)
+    assert progress.text == ("solving a (natural): 4 iterations, this iterate outside the "
+                             "constraints")
+    progress(3, 1.125)
+    assert progress.text == "solving a (natural): 5 iterations, energy 1.125"

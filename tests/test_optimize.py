@@ -7,7 +7,7 @@ import pytest
 
 from foldopt.crease import FlatCrease, Sheet
 from foldopt.energy import EnergyModel
-from foldopt.optimize import GAMMA_MARGIN, InfeasibleStartError, solve
+from foldopt.optimize import GAMMA_MARGIN, InfeasibleStartError, Problem, solve
 
 
 def _constant(value: float):
@@ -121,3 +121,25 @@ def test_unknown_mode():
     model = EnergyModel(_quarter_circle(0.5), degree=1, nodes=8, K=1.0, gamma0=1.0)
     with pytest.raises(ValueError, match=r"fold\.mode"):
         solve(model, mode="sideways", tau_coeffs=np.zeros(2), gamma_coeffs=np.ones(2))
+
+
+def test_progress_energy_is_nan_where_the_iterate_is_no_fold():
+    """The callback's energy (``Problem.feasible_energy``): the energy of an iterate
+    that is a fold, even inside the margin (SLSQP restores it); NaN past an edge of
+    regression (there the energy is 1e9 and more, meaningless) or outside 0 < gamma < pi."""
+    model = EnergyModel(_quarter_circle(0.9), degree=2, nodes=16, K=0.0, gamma0=1.0,
+                        crease_energy=False)
+    tau, gamma = _start(2, np.pi / 2)
+    problem = Problem(model, "natural", tau, gamma, 0.2, 1.0)  # planar: upsilon 0.1 < 0.2
+    planar = np.concatenate([tau, gamma])
+    assert problem.feasible_energy(planar) == model.evaluate(tau, gamma).total
+    twisted = np.concatenate([[0.5, 0.0, 0.0], gamma])  # the inner rulings regress
+    assert problem.at(twisted).upsilon_exit["left"].min() < 0
+    assert problem.at(twisted).total > 1e6
+    assert np.isnan(problem.feasible_energy(twisted))
+    assert np.isnan(problem.feasible_energy(np.concatenate([tau, [3.2, 0.0, 0.0]])))
+    seen = []
+    sol = solve(model, mode="natural", tau_coeffs=tau, gamma_coeffs=gamma, margin=0.05,
+                callback=lambda i, e: seen.append((i, e)))
+    assert [i for i, _ in seen] == list(range(1, sol.iterations + 1))
+    assert seen[-1][1] == pytest.approx(sol.evaluation.total, rel=1e-12)
