@@ -68,7 +68,7 @@ def _energy_table(result, system=None) -> Table:
     table.add_column("energy")
     table.add_column("solution", justify="right")
     table.add_column("planar-uniform", justify="right")
-    sol, base = result.energy.as_dict(), result.baseline_energy.as_dict()
+    sol, base = result.energy.shown(), result.baseline_energy.shown()
     if system is not None:
         factor, name = energy_unit(system.energy(max(base["total"], sol["total"])))
         table.add_column(f"solution ({name})", justify="right")
@@ -212,16 +212,20 @@ def print_summary(result, output: str, console: Console = out) -> None:
             console.print(escape(line))
         for warning in system.warnings():
             err.print(f"[yellow]warning:[/] {escape(warning)}", soft_wrap=True)
-    console.print(f"reduction vs planar-uniform: [bold]{100 * result.reduction:.2f} %[/]"
+    console.print(("energy" if result.closed else "reduction vs planar-uniform")
+                  + f": [bold]{escape(result.against_baseline)}[/]"
                   + (f" ({result.reduction_note})" if result.reduction_note else ""))
     console.print(_shape_line(result, system))
     if result.creases:
         console.print(crease_table(result))
+    several = len(result.creases) > 1  # the later creases' series: the optimizer's line
+    first, later = (("crease 0's fields, ", "; the later creases' follow from them, crease "
+                     "by crease") if several else ("", ""))
     if result.degree is not None:
-        console.print(f"basis: {escape(result.degree.describe())}")
+        console.print(f"basis: {first}{escape(result.degree.describe())}{later}")
     else:
-        console.print(f"basis: degree {result.basis_degree} (fixed; --check-degree estimates "
-                      "its error)")
+        console.print(f"basis: {first}degree {result.basis_degree} (fixed; --check-degree "
+                      f"estimates its error){later}")
     console.print(f"optimizer: {status} ({escape(opt.message)}); {opt.iterations} iterations, "
                   f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "

@@ -52,6 +52,18 @@ class Energy:
             "total": float(self.total),
         }
 
+    def shown(self) -> dict[str, float]:
+        """:meth:`as_dict` for printing: a part below ``ROUND_OFF`` of the largest one is
+        0 (a zero energy computed in floating point, such as the crease energy of a fold
+        at its preset angle ``gamma0``: ``2.6e-26`` of a total of 2.5)."""
+        values = self.as_dict()
+        largest = max(abs(v) for v in values.values())
+        return {k: 0.0 if abs(v) < ROUND_OFF * largest else v for k, v in values.items()}
+
+
+#: Relative size below which a printed energy is round-off (:meth:`Energy.shown`).
+ROUND_OFF = 1e-12
+
 
 @dataclass(frozen=True)
 class SideResult:
@@ -531,6 +543,17 @@ class Result:
             return ""
         return ("a folded closed crease cannot be planar: the planar-uniform fold does not "
                 "close, and is a reference only")
+
+    @property
+    def against_baseline(self) -> str:
+        """The solution's energy against the planar-uniform fold's, as the summary and the
+        report page print it: the reduction in percent; for a closed crease (whose
+        planar-uniform fold does not close, so that the folded crease's energy is
+        mostly above it) how many times the planar-uniform energy it is."""
+        base = self.baseline_energy.total
+        if self.closed and base > 0:
+            return f"{self.energy.total / base:.3g} times the planar-uniform energy"
+        return f"{100 * self.reduction:.2f} %"
 
     @property
     def converged(self) -> bool:

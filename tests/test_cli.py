@@ -233,3 +233,47 @@ def test_solve_progress_counts_every_solve_and_hides_non_folds():
                              "constraints")
     progress(3, 1.125)
     assert progress.text == "solving a (natural): 5 iterations, energy 1.125"
+
+
+def test_summary_of_a_closed_crease_and_a_round_off_energy(real_small_result):
+    """A closed crease's energy is compared with the planar-uniform fold's as a ratio
+    (its "reduction" is a large negative number: that fold does not close); an energy
+    part that is round-off of zero prints as 0."""
+    import dataclasses
+    import io
+
+    from rich.console import Console
+
+    from foldopt.cli import print_summary
+    from foldopt.result import Energy
+
+    base = real_small_result.baseline_energy
+    tiny = dataclasses.replace(base, crease=2.6e-26 * base.total)
+    assert tiny.shown()["crease"] == 0.0 and tiny.as_dict()["crease"] > 0
+    assert tiny.shown()["total"] == tiny.total  # what is not round-off stays exact
+    assert Energy(0.0, 0.0, 0.0).shown()["total"] == 0.0
+    baseline = dataclasses.replace(real_small_result.baseline, energy=tiny)
+    r = dataclasses.replace(real_small_result, closed=True, baseline=baseline)
+
+    def summary(result) -> str:
+        out = io.StringIO()
+        print_summary(result, "x.h5", Console(file=out, width=400))
+        return out.getvalue()
+
+    text = summary(r)
+    ratio = r.energy.total / tiny.total
+    assert f"energy: {ratio:.3g} times the planar-uniform energy (a folded closed" in text
+    assert "reduction" not in text and "e-26" not in text
+    crease_row = next(line for line in text.splitlines() if line.startswith("crease "))
+    assert crease_row.split()[-1] == "0"
+    open_text = summary(real_small_result)
+    assert f"reduction vs planar-uniform: {100 * real_small_result.reduction:.2f} %" in open_text
+
+
+def test_summary_of_a_pattern_names_whose_basis_it_is(small_pleat_h5):
+    pattern = runner.invoke(app, ["info", str(small_pleat_h5)])
+    assert pattern.exit_code == 0, pattern.output
+    line = next(x for x in pattern.stdout.splitlines() if x.startswith("basis:"))
+    assert line.startswith("basis: crease 0's fields, degree 2 (fixed")
+    assert line.endswith("the later creases' follow from them, crease by crease")
+    assert "E share" in pattern.stdout  # the crease table (its columns: docs/multi-crease.md)

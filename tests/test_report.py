@@ -562,8 +562,15 @@ def test_header_explains_the_reduction_of_a_closed_crease(real_small_result, clo
     caveat = "the planar-uniform fold does not close, and is a reference only"
     assert html.count(caveat) == (2 if closed else 0)  # the note and the card's tooltip
     assert ('class="note"' in html) == closed and ("title=" in html) == closed
-    # the energy table's reduction points to the note (its asterisk) rather than repeat it
-    assert ("(Badger 2019 eq. 21) *." in energy_table(r)) == closed
+    # the energy table's comparison points to the note (its asterisk) rather than repeat
+    # it; a closed crease's is a ratio, not a (large negative) reduction
+    ratio = r.energy.total / r.baseline_energy.total
+    if closed:
+        assert f"<b>{ratio:.3g} times the planar-uniform energy</b> *." in energy_table(r)
+        assert f"{ratio:.3g} ×" in header_html(r, Path("x.h5"))
+    else:
+        assert f"<b>{100 * r.reduction:.2f} %</b> (Badger 2019 eq. 21)." in energy_table(r)
+    assert "Reduction" not in energy_table(r) or not closed
     assert caveat not in energy_table(r)
 
 

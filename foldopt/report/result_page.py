@@ -127,13 +127,16 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     cards = [
         ("total energy", _energy_text(result.energy.total, units)),
         ("planar-uniform", _energy_text(result.baseline_energy.total, units)),
-        ("reduction", f"{100 * result.reduction:.2f} %"),
+        ("energy / planar-uniform" if result.closed else "reduction",
+         f"{result.energy.total / result.baseline_energy.total:.3g} ×"
+         if result.closed and result.baseline_energy.total > 0 else result.against_baseline),
         ("fold angle γ", f"{math.degrees(g_lo):.1f}° … {math.degrees(g_hi):.1f}°"),
         ("smallest Υ at the exits", f"{opt.constraint_margin:.4g}"),
     ]
     material = _material_text(result, units)
     note = _reduction_note(result)
-    tips = {"reduction": note}  # a card with a caveat: a tooltip, and the note below
+    # a card with a caveat: a tooltip, and the note below
+    tips = {"reduction": note, "energy / planar-uniform": note}
 
     def card(k: str, v: str) -> str:
         tip = tips.get(k, "")
@@ -183,7 +186,7 @@ def crease_table(result: Result, units: PageUnits = MODEL) -> str:
 
 def energy_table(result: Result, units: PageUnits = MODEL) -> str:
     """The energies of the fold and of its planar-uniform baseline (in ``units``)."""
-    sol, base = result.energy.as_dict(), result.baseline_energy.as_dict()
+    sol, base = result.energy.shown(), result.baseline_energy.shown()
 
     def shown(x: float) -> str:
         return _num(float(units.shown(ENERGY, x)))
@@ -195,9 +198,10 @@ def energy_table(result: Result, units: PageUnits = MODEL) -> str:
     unit = esc(units.suffix(ENERGY))
     return (f'<table><tr><th>energy</th><th class="num">solution{unit}</th>'
             f'<th class="num">planar-uniform{unit}</th></tr>{rows}</table>'
-            f"<p>Reduction against the planar-uniform fold: <b>{100 * result.reduction:.2f} %</b>"
-            " (Badger 2019 eq. 21)"  # its caveat is the header's note, marked *
-            + (" *" if result.reduction_note else "") + ".</p>")
+            + (f"<p>Energy: <b>{esc(result.against_baseline)}</b> *.</p>" if result.closed
+               else f"<p>Reduction against the planar-uniform fold: "
+                    f"<b>{esc(result.against_baseline)}</b> (Badger 2019 eq. 21)"
+                    + (" *" if result.reduction_note else "") + ".</p>"))
 
 
 def optimizer_table(result: Result) -> str:
