@@ -119,7 +119,9 @@ def export(
         typer.Option(
             "--rulings",
             min=2,
-            help="Rulings per side (mesh default: every grid point; SVG/FOLD: 40 hinge lines).",
+            help=("Rulings per side, spread evenly along the crease, its ends included (mesh "
+                  "default: every grid point; SVG/FOLD: 40 hinge lines, of which those of "
+                  "length 0, at an end of the sheet, are not drawn)."),
         ),
     ] = None,
 ) -> None:
@@ -174,6 +176,9 @@ def export(
         finally:
             for w in caught:
                 typer.echo(f"warning: {w.message}", err=True)
+    if (svg is not None or dxfs) and unit is None and length_unit(res) is None:
+        typer.echo(f"note: the pattern is drawn at {ex.DEFAULT_UNIT_MM:g} mm a model unit "
+                   "(the result has no units); --unit sets it", err=True)
 
 
 def _write_exports(ex, res, result, mesh, svg, dxfs, fold, unit, segments, rulings,

@@ -330,6 +330,21 @@ def test_export_command(tmp_path, figures_app, synthetic_quarter_circle_h5):
     assert mesh.read_text().count("\nf ") == 2 * 2 * 2 * 400
     assert ET.parse(svg).getroot().get("width").endswith("mm")
     json.loads(fold.read_text())
+    assert "note:" not in res.stderr  # --unit given: the scale is the user's
+
+
+def test_export_says_the_scale_of_a_nondimensional_pattern(tmp_path, figures_app,
+                                                           synthetic_quarter_circle_h5):
+    svg, mesh = tmp_path / "p.svg", tmp_path / "m.obj"
+    res = CliRunner().invoke(figures_app, ["export", str(synthetic_quarter_circle_h5),
+                                           "--pattern", str(svg)])
+    assert res.exit_code == 0, res.output
+    assert res.stdout.split() == [str(svg)]  # stdout: the files written, only
+    assert res.stderr == ("note: the pattern is drawn at 10 mm a model unit (the result has "
+                          "no units); --unit sets it\n")
+    res = CliRunner().invoke(figures_app, ["export", str(synthetic_quarter_circle_h5),
+                                           "--mesh", str(mesh)])
+    assert res.exit_code == 0 and res.stderr == ""  # a mesh keeps the model's units
 
 
 def test_export_command_errors(tmp_path, figures_app, synthetic_quarter_circle_h5):
