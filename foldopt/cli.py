@@ -191,6 +191,17 @@ def _per_crease_text(result) -> str:
     return f"{values('K', result.K, 'g')}  {values('gamma0', result.gamma0, '.6g')}"
 
 
+def _auto_degree(result) -> bool:
+    """Whether the result's spec let foldopt choose the degree (``basis.degree: auto``)."""
+    import yaml
+
+    try:
+        basis = (yaml.safe_load(result.spec_yaml) or {}).get("basis")
+    except (yaml.YAMLError, AttributeError):  # not a mapping: a file from elsewhere
+        return False
+    return isinstance(basis, dict) and basis.get("degree") == "auto"
+
+
 def print_summary(result, output: str, console: Console = out) -> None:
     """The rich summary of a result (``solve`` and ``info`` print the same)."""
     from foldopt.result import crossed_rulings, physical_units
@@ -223,6 +234,14 @@ def print_summary(result, output: str, console: Console = out) -> None:
                      "by crease") if several else ("", ""))
     if result.degree is not None:
         console.print(f"basis: {first}{escape(result.degree.describe())}{later}")
+    elif _auto_degree(result):  # auto, and one degree solved: say why it was not raised
+        from foldopt.conventions import FLAT
+
+        why = ("the sheet relaxes flat, at any degree" if result.status == FLAT else
+               "the solve did not converge at it" if not result.converged else
+               "the time limit came first")
+        console.print(f"basis: {first}degree {result.basis_degree} (auto, not raised: "
+                      f"{why}){later}")
     else:
         console.print(f"basis: {first}degree {result.basis_degree} (fixed; --check-degree "
                       f"estimates its error){later}")

@@ -286,7 +286,7 @@ def _widen(
         except InfeasibleStartError as exc:
             if scale / 2 < SMALLEST_SCALE:
                 raise InfeasibleStartError(
-                    f"{exc} (also on a sheet {scale:.3g} as wide)") from None
+                    f"{exc} (also on the sheet narrowed to {scale:.3g} of its width)") from None
             if model_at.no_time_for(scale / 2):
                 raise InfeasibleStartError(
                     f"{exc}; the time limit (solver.time_limit) came before a narrower sheet "

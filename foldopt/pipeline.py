@@ -593,6 +593,9 @@ def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool
             break
         if not sol.success or sol.message.startswith("time limit"):
             break  # a degree that did not converge is no basis for the next
+        if not np.any(solved[-1].comparable.gamma):
+            break  # the flat sheet (gamma = tau = 0, a closed crease's): flat at every
+            # degree, and no start for the next (gamma must be inside its bounds)
         if time.perf_counter() >= solver.deadline:
             break  # the time limit came with this degree's fold (a pattern's raising)
     if len(solved) < 2:

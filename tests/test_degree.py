@@ -81,3 +81,43 @@ def test_a_degree_6_solve_of_the_narrow_sheet_reports_its_large_error(narrow_ref
     true = abs(result.energy.total - narrow_reference) / narrow_reference
     assert true > 5e-3
     assert study.energy_error_relative > true / 3
+
+
+def test_auto_stops_at_a_closed_flat_sheet_and_says_why(tmp_path):
+    """A closed crease that relaxes flat is the flat sheet, ``gamma = tau = 0``, at any
+    degree; that is no start for the next degree (``gamma`` must be inside its bounds),
+    which was refused as bad input ("the starting fold is infeasible: gamma = 0").
+    The summary says why ``auto`` solved one degree only."""
+    from typer.testing import CliRunner
+
+    from foldopt.cli import app
+    from foldopt.conventions import FLAT
+
+    spec = {"crease": {"kappa_g": 1, "s": [0, "2*pi"], "closed": True},
+            "sheet": {"width": 0.2}, "material": {"K": 1, "gamma0": "pi/2"},
+            "fold": {"mode": "natural", "lobes": 2},
+            "basis": {"degree": "auto", "nodes": 32}, "solver": {"grid_points": 41}}
+    result = run(parse_spec(spec))
+    assert result.status == FLAT and result.converged
+    assert result.degree is None and result.basis_degree == AUTO_DEGREES[0]
+    path = tmp_path / "flat.yaml"
+    path.write_text(__import__("yaml").safe_dump(spec))
+    out = CliRunner().invoke(app, ["solve", str(path), "-o", str(tmp_path / "flat.h5")])
+    assert out.exit_code == 0, out.output
+    assert (f"basis: degree {AUTO_DEGREES[0]} (auto, not raised: the sheet relaxes flat, "
+            "at any degree)") in out.stdout
+
+
+def test_auto_that_did_not_converge_at_its_first_degree_says_so(tmp_path):
+    from typer.testing import CliRunner
+
+    from foldopt.cli import app
+
+    path = tmp_path / "short.yaml"
+    path.write_text("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.5}\n"
+                    "material: {K: 20, gamma0: pi/2}\nbasis: {degree: auto, nodes: 16}\n"
+                    "solver: {maxiter: 3, grid_points: 41}\n")
+    out = CliRunner().invoke(app, ["solve", str(path), "-o", str(tmp_path / "short.h5")])
+    assert out.exit_code == 1, out.output
+    assert (f"basis: degree {AUTO_DEGREES[0]} (auto, not raised: the solve did not "
+            "converge at it)") in out.stdout
