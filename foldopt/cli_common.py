@@ -60,8 +60,8 @@ class _Console(Console):
         super().print(*objects, **kwargs)
 
 
-out = _Console(highlight=False)
-err = _Console(stderr=True, highlight=False)
+out = _Console(highlight=False, emoji=False)  # "1:100:12" is a range, not an emoji
+err = _Console(stderr=True, highlight=False, emoji=False)
 
 
 class _Notes(logging.Handler):

@@ -277,3 +277,10 @@ def test_summary_of_a_pattern_names_whose_basis_it_is(small_pleat_h5):
     assert line.startswith("basis: crease 0's fields, degree 2 (fixed")
     assert line.endswith("the later creases' follow from them, crease by crease")
     assert "E share" in pattern.stdout  # the crease table (its columns: docs/multi-crease.md)
+
+
+def test_messages_print_colons_as_they_are(spec):
+    """Rich reads ``:100:`` as an emoji code; the consoles print text as it is."""
+    result = runner.invoke(app, ["sweep", str(spec), "--grid", "sheet.width=1:30", "--dry-run"])
+    assert result.exit_code == 2, result.output
+    assert "e.g. 1:100:12" in result.stderr, result.stderr
