@@ -167,14 +167,16 @@ def _physical_lines(result, system) -> list[str]:
     ]
 
 
-def _curve_line(curve) -> str:
-    """Where a drawn crease came from and how well the fit follows it."""
+def _curve_line(curve, unit: str | None = None) -> str:
+    """Where a drawn crease came from and how well the fit follows it (lengths in
+    ``unit``, else in model units)."""
     fit = curve.fit
-    smoothing = (f"smoothing {fit['smoothing']:.3g}" if fit["smoothing"] > 0
+    u = f" {unit}" if unit else ""
+    smoothing = (f"smoothing {fit['smoothing']:.3g}{u}" if fit["smoothing"] > 0
                  else "no smoothing")
     how = "given" if curve.smoothing is not None else "chosen by the fit"
     return (f"drawn crease: {curve.source}; fit to {fit['n_points']} points, residual rms "
-            f"{fit['residual_rms']:.3g} / max {fit['residual_max']:.3g}, "
+            f"{fit['residual_rms']:.3g}{u} / max {fit['residual_max']:.3g}{u}, "
             f"{'Fourier modes' if fit['closed'] else 'Chebyshev degree'} {fit['modes']} "
             f"({smoothing}, {how})"
             + ("; reversed to turn counterclockwise" if fit["reoriented"] else ""))
@@ -204,7 +206,7 @@ def _auto_degree(result) -> bool:
 
 def print_summary(result, output: str, console: Console = out) -> None:
     """The rich summary of a result (``solve`` and ``info`` print the same)."""
-    from foldopt.result import crossed_rulings, physical_units
+    from foldopt.result import crossed_rulings, in_physical_units, length_unit, physical_units
 
     opt = result.optimizer
     system = physical_units(result)
@@ -214,8 +216,9 @@ def print_summary(result, output: str, console: Console = out) -> None:
                   + escape(f"[{result.s0:.6g}, {result.s1:.6g}]")
                   + (" (model units)" if system is not None else "")
                   + ("  closed crease" if result.closed else "  open crease"))
-    if result.curve is not None:
-        console.print(escape(_curve_line(result.curve)), soft_wrap=True)
+    if result.curve is not None:  # its fit's lengths in the spec's unit, where it has one
+        shown = result if system is None else in_physical_units(result)
+        console.print(escape(_curve_line(shown.curve, length_unit(shown))), soft_wrap=True)
     console.print(_outcome_line(result))
     console.print(_energy_table(result, system))
     if system is not None:

@@ -684,9 +684,14 @@ def in_physical_units(result: Result) -> Result:
         solution=_physical_configuration(result.solution, system),
         baseline=_physical_configuration(result.baseline, system), creases=creases,
         metadata={**result.metadata, "arrays": "physical"}, units=system,
-        curve=None if result.curve is None else replace(result.curve,
-                                                        points=result.curve.points * L),
+        curve=None if result.curve is None else replace(
+            result.curve, points=result.curve.points * L,
+            fit={k: v * L if k in _FIT_LENGTHS else v for k, v in result.curve.fit.items()}),
     )
+
+
+#: The lengths among a drawn crease's fit numbers (:attr:`DrawnCurve.fit`).
+_FIT_LENGTHS = ("length", "smoothing", "residual_rms", "residual_max")
 
 
 def length_unit(result: Result) -> str | None:

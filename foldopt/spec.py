@@ -374,9 +374,10 @@ class UnitsSpec:
 @dataclass(frozen=True)
 class CurveSpec:
     """A drawn crease (``crease.curve``): the file, the SVG element, the length of one
-    file unit in spec units, the smoothing length, and the fitted curve; ``points`` the
-    drawn points as read (spec units, y up) and ``source`` what was read (file,
-    element, kind), kept for the result file."""
+    file unit in spec units, the smoothing length (spec units), and the fitted curve;
+    ``points`` the drawn points as read (y up) and ``source`` what was read (file,
+    element, kind), kept for the result file. The fitted curve and the points are in the
+    model's units: the spec's, or for a spec with units, over its length scale ``L``."""
 
     file: str
     element: str | None
@@ -853,11 +854,8 @@ def _parse_curve(section: Mapping, base_dir: Path | None) -> CreaseSpec:
 def _parse_crease(section: Mapping, length: float | None = None,
                   base_dir: Path | None = None) -> CreaseSpec:
     """The crease; with ``length`` (metres per spec unit) values may carry length units."""
-    if section.get("curve") is not None:
-        if length is not None:
-            raise SpecError("crease.curve", "a drawn crease takes a nondimensional spec (no "
-                            "units section) for now: give the file's unit in crease.curve.unit")
-        return _parse_curve(section, base_dir)
+    if section.get("curve") is not None:  # in the spec's units (with units: see
+        return _parse_curve(section, base_dir)  # _drawn_over, for the model's)
     if section.get("kappa_g") is None:
         raise SpecError("crease.kappa_g", "required: the geodesic curvature, an expression in s")
     kappa_g = _expression(section["kappa_g"], "crease.kappa_g", length, -1)
@@ -1289,6 +1287,25 @@ def _parse_creases(section: Mapping, crease: CreaseSpec, sheet: SheetSpec,
                        assignment=assignment)
 
 
+def _drawn_over(crease: CreaseSpec, L: float) -> CreaseSpec:
+    """A drawn crease (fitted in the spec's length unit) in the model's: its drawn points
+    and its smoothing length over ``L``, fitted again. The fit is a function of the
+    points and the smoothing as lengths alike, so this is the same curve ``L`` times
+    smaller (``tests/test_drawn_units.py``)."""
+    from foldopt.curve_fit import CurveError, fit_curve
+
+    curve = crease.curve
+    points = np.asarray(curve.points, dtype=float) / L
+    try:
+        fitted = fit_curve(points, closed=crease.closed, source=curve.source,
+                           smoothing=None if curve.smoothing is None else curve.smoothing / L)
+    except CurveError as exc:
+        raise SpecError("crease.curve", str(exc)) from None
+    return CreaseSpec(kappa_g=_DrawnCurvature(fitted), s0=0.0, s1=float(fitted.length),
+                      closed=bool(fitted.closed),
+                      curve=dataclasses.replace(curve, fitted=fitted, points=points))
+
+
 def _nondimensional(unit: str, sections: dict[str, dict], crease: CreaseSpec, sheet: SheetSpec,
                     material: MaterialSpec, fold: FoldSpec, values: dict[str, float],
                     material_name: str, grid: list[float], described: str):
@@ -1306,8 +1323,11 @@ def _nondimensional(unit: str, sections: dict[str, dict], crease: CreaseSpec, sh
         if not scale > 0:
             raise SpecError("units.scale", f"must be a length > 0, got {_exact(scale)}")
     L = scale if scale is not None else crease.s1 - crease.s0
-    nd_crease = CreaseSpec(kappa_g=rescaled(crease.kappa_g, L, L), s0=crease.s0 / L,
-                           s1=crease.s1 / L, closed=crease.closed)
+    if crease.curve is not None:
+        nd_crease = _drawn_over(crease, L)
+    else:
+        nd_crease = CreaseSpec(kappa_g=rescaled(crease.kappa_g, L, L), s0=crease.s0 / L,
+                               s1=crease.s1 / L, closed=crease.closed)
     _check_bounds(nd_crease.s0, nd_crease.s1)
     nd_sheet = SheetSpec(width_left=rescaled(sheet.width_left, 1.0 / L, L),
                          width_right=rescaled(sheet.width_right, 1.0 / L, L))
