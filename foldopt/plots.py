@@ -304,14 +304,18 @@ def _draw_fields(ax_tau, ax_gamma, results: list[Result], *, baseline: bool = Tr
         label = labels[k]
         ax_tau.plot(f.s, f.tau, color=color, linewidth=1.8, label=label)
         ax_gamma.plot(f.s, f.gamma, color=color, linewidth=1.8, label=label)
+        g0 = round(float(r.gamma0), 12)
+        lab = rf"$\gamma_0$ = {r.gamma0:.4g}" if not single else r"$\gamma_0$ (preset)"
         if baseline and k in starts:
             style, blabel = _start_style(starts[k], labels, color, len(results))
             ax_tau.plot(fb.s, fb.tau, label=blabel, **style)
+            at_gamma0 = np.allclose(fb.gamma, r.gamma0, rtol=0.0, atol=1e-9)
+            if at_gamma0 and g0 not in gamma0_drawn:  # one line, not two on top of another
+                gamma0_drawn.add(g0)
+                blabel = f"{blabel}, at {lab}"
             ax_gamma.plot(fb.s, fb.gamma, label=blabel, **style)
-        g0 = round(float(r.gamma0), 12)
         if g0 not in gamma0_drawn:
             gamma0_drawn.add(g0)
-            lab = rf"$\gamma_0$ = {r.gamma0:.4g}" if not single else r"$\gamma_0$ (preset)"
             ax_gamma.axhline(r.gamma0, label=lab, **GAMMA0_STYLE)
     ax_tau.set_ylabel(r"torsion $\tau$" + _in(_unit(results), -1))
     ax_gamma.set_ylabel(r"fold angle $\gamma$ (rad)")

@@ -73,13 +73,21 @@ def test_side_colours_everywhere(synthetic_quarter_circle):
 
 
 def test_fields_figure_draws_reference_lines(synthetic_quarter_circle):
+    """The planar-uniform start and gamma0: one line where the start is at gamma0 (two
+    lines on top of another were one line of two dash patterns), two where not."""
+    import dataclasses
+
     fig = plots.fields_figure(synthetic_quarter_circle)
     _, ax_gamma = fig.axes
     labels = [line.get_label() for line in ax_gamma.get_lines()]
-    assert any("gamma_0" in lab for lab in labels)
-    assert "planar-uniform start" in labels
+    assert labels == ["result", r"planar-uniform start, at $\gamma_0$ (preset)"]
     ys = {round(float(line.get_ydata()[0]), 6) for line in ax_gamma.get_lines()}
     assert {1.3, round(np.pi / 2, 6)} <= ys
+    other = dataclasses.replace(synthetic_quarter_circle, gamma0=1.0)
+    _, ax_gamma = plots.fields_figure(other).axes
+    lines = {line.get_label(): line for line in ax_gamma.get_lines()}
+    assert set(lines) == {"result", "planar-uniform start", r"$\gamma_0$ (preset)"}
+    assert float(lines[r"$\gamma_0$ (preset)"].get_ydata()[0]) == 1.0
 
 
 def test_regression_handles_cylinders(synthetic_quarter_circle):
