@@ -14,7 +14,9 @@ at its width, between words (a path is printed on a line of its own, with
 from __future__ import annotations
 
 import logging
+import os
 import re
+import sys
 from pathlib import Path
 
 import typer
@@ -31,6 +33,22 @@ def printable(text: str) -> str:
     """``text`` with its control characters written as ``\\xNN``: text from a file (a
     result's name, an optimizer message) can never drive the terminal."""
     return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
+
+
+#: The exit code where the output's reader closed it before the end (``| head``):
+#: 128 + SIGPIPE, as a shell reports a command a closed pipe ended (1 would read as a
+#: solve that did not converge). Results are written whole before anything is printed.
+EXIT_CLOSED_PIPE = 141
+
+
+def _silence_stdout() -> None:
+    """Point standard output at the null device: Python flushes it at exit, which would
+    fail again on the closed pipe."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor (a test's stream)
+        pass
 
 
 class _Console(Console):
@@ -58,6 +76,13 @@ class _Console(Console):
             kwargs.setdefault("soft_wrap", True)
         objects = tuple(printable(o) if isinstance(o, str) else o for o in objects)
         super().print(*objects, **kwargs)
+
+    def on_broken_pipe(self) -> None:
+        """The reader closed the output (``| head``): exit :data:`EXIT_CLOSED_PIPE` (rich
+        exits 1, which reads as a solve that did not converge)."""
+        self.quiet = True
+        _silence_stdout()
+        raise SystemExit(EXIT_CLOSED_PIPE)
 
 
 out = _Console(highlight=False, emoji=False)  # "1:100:12" is a range, not an emoji
@@ -153,6 +178,9 @@ class Group(TyperGroup):
             return super().invoke(ctx)
         except KeyboardInterrupt:
             raise interrupted() from None
+        except BrokenPipeError:  # its reader went away (| head): 141, as a shell has it
+            _silence_stdout()
+            raise typer.Exit(EXIT_CLOSED_PIPE) from None
 
     def get_command(self, ctx, cmd_name):
         command = super().get_command(ctx, cmd_name)

@@ -204,6 +204,8 @@ def _write_exports(ex, res, result, mesh, svg, dxfs, fold, unit, segments, rulin
                 written.append(ex.write_fold(res, fold, rulings=hinges))
         for path in written:
             typer.echo(str(path))
+    except BrokenPipeError:  # the files are written; their list's reader went away
+        raise
     except OSError as exc:
         raise fail(f"could not write ({exc.strerror or exc}): {exc.filename or ''}") from None
     except ValueError as exc:

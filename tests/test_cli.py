@@ -284,3 +284,27 @@ def test_messages_print_colons_as_they_are(spec):
     result = runner.invoke(app, ["sweep", str(spec), "--grid", "sheet.width=1:30", "--dry-run"])
     assert result.exit_code == 2, result.output
     assert "e.g. 1:100:12" in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize("args", [["info", "{result}"], ["info", "{result}", "--json"],
+                                  ["export", "{result}", "--mesh", "{tmp}/m.obj"]])
+def test_a_closed_output_pipe_exits_141_not_1(real_small_result_h5, tmp_path, args):
+    """``foldopt ... | head``: the reader closes the pipe; the exit code is 128 + SIGPIPE,
+    as a shell reports it, not 1 (which says that a solve did not converge)."""
+    import os
+    import subprocess
+    import sys
+
+    from foldopt.cli_common import EXIT_CLOSED_PIPE
+
+    read, write = os.pipe()
+    os.close(read)  # closed before the command writes: its first line meets EPIPE
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "foldopt",
+             *(a.format(result=real_small_result_h5, tmp=tmp_path) for a in args)],
+            stdout=write, stderr=subprocess.PIPE, timeout=120, check=False)
+    finally:
+        os.close(write)
+    assert done.returncode == EXIT_CLOSED_PIPE == 141, done.stderr
+    assert b"Traceback" not in done.stderr
