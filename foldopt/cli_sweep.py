@@ -85,7 +85,12 @@ class _Display:
                 if record.status == sw.FAILED:
                     what = f"FAILED: {record.message}"
                 elif record.finished:
-                    what = (f"{record.status}, E = {record.energy['total']:.8g}, "
+                    joules = ""
+                    if math.isfinite(record.energy_scale):  # units: the energy in joules too
+                        from foldopt.units import format_energy
+
+                        joules = f" ({format_energy(record.energy['total'] * record.energy_scale)})"
+                    what = (f"{record.status}, E = {record.energy['total']:.8g}{joules}, "
                             f"reduction {100 * record.reduction:.2f} %")
                     if math.isfinite(record.degree):
                         what += f", degree {int(record.degree)}"

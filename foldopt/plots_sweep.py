@@ -45,8 +45,17 @@ SCALE = {"reduction": 100.0}
 
 
 def _shown(data: SweepData, name: str) -> np.ndarray:
-    """Quantity ``name`` of the sweep as the figures draw it (:data:`SCALE`)."""
+    """Quantity ``name`` of the sweep as the figures draw it (:data:`SCALE`; energies in
+    joules, mJ, ... where the spec has units: :meth:`SweepData.energy`)."""
+    if name.startswith(("energy/", "baseline/")):
+        return data.energy(name)
     return np.asarray(data.arrays[name], float) * SCALE.get(name, 1.0)
+
+
+def _title(data: SweepData, name: str, title: str) -> str:
+    """A panel's title, with the energies' unit where the spec has one."""
+    unit = data.energy_unit() if name == "energy/total" else None
+    return title if unit is None else f"{title} ({unit[1]})"
 
 
 def _flat(data: SweepData) -> np.ndarray:
@@ -114,7 +123,7 @@ def axis_figure(data: SweepData, k: int) -> Figure:
                                 label=f"min-max over {len(lines)}")
                 ax.plot(x, np.nanmedian(ys, 0), "o-", ms=3, label="median")
         ax.set_xlabel(data.axis_label(k))
-        ax.set_title(title, fontsize=10)
+        ax.set_title(_title(data, name, title), fontsize=10)
         if ticks is not None:
             ax.set_xticks(x, ticks)
         elif np.all(np.isfinite(x)) and np.allclose(x, np.round(x)):  # an integer axis
@@ -160,7 +169,7 @@ def heatmap_figure(data: SweepData, i: int = 0, j: int = 1) -> Figure:
         ax.set_xticks(range(len(data.axes[j][2])), data.axes[j][2], fontsize=7, rotation=45)
         ax.set_ylabel(data.axis_label(i))
         ax.set_xlabel(data.axis_label(j))
-        ax.set_title(title, fontsize=10)
+        ax.set_title(_title(data, name, title), fontsize=10)
         fig.colorbar(image, ax=ax, shrink=0.85)
     fig.suptitle(f"{data.name}: {ki} x {kj}{note}")
     return fig

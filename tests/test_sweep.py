@@ -634,7 +634,7 @@ def test_compact_resume_keep_and_changed_spec(spec_file, compact_cold, tmp_path)
 
 def test_summaries_hold_the_ruling_band_and_coefficients(serial_cold):
     data = sw.read_sweep(serial_cold / "sweep.h5")
-    assert data.version == (2, 1)
+    assert data.version == (2, 2)
     curves = data.beta_left.reshape(-1, data.t.size)
     np.testing.assert_array_equal(data.band["left"][0], curves.min(0))
     np.testing.assert_array_equal(data.band["left"][1], curves.max(0))
@@ -679,6 +679,61 @@ def test_axes_with_units(tmp_path):
                                np.radians([80, 100, 120]), rtol=1e-14)
     plain = sw.parse_grid("material.K=1:100:3")  # no unit: as before
     assert plain.unit is None and plain.numbers == (1.0, 50.5, 100.0)
+
+
+@pytest.mark.parametrize("compact", [False, True])
+def test_a_sweep_over_the_thickness_gives_its_energies_in_joules(tmp_path, compact):
+    """One model energy unit is ``B / 2``, and ``B = E t^3 / 12 (1 - nu^2)`` changes with
+    the thickness: the energies of a sweep with units compare in joules only. Each point
+    records ``energy_scale`` (sweep 2.2), checked here against ``B / 2`` from the
+    material's numbers (polypropylene: E = 1.5 GPa, nu = 0.42), and the summary's joules
+    are the energies times it; the figure's energy panel is in joules (mJ)."""
+    import csv
+
+    path = tmp_path / "pp.yaml"
+    path.write_text(PHYSICAL)
+    out = tmp_path / "out"
+    res = sweep(path, "--grid", "material.thickness=0.2mm:0.4mm:2", "--jobs", "1",
+                "--out", out, *(["--compact"] if compact else []))
+    assert res.exit_code == 0, res.output
+    assert " mJ), reduction" in res.output or " µJ), reduction" in res.output
+    data = sw.read_sweep(out / "sweep.h5")
+    assert data.version == (2, 2)
+    t = np.array([0.2e-3, 0.4e-3])
+    half_b = 0.5 * 1.5e9 * t**3 / (12 * (1 - 0.42**2))
+    np.testing.assert_allclose(data.arrays["energy_scale"], half_b, rtol=1e-12)
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    for row, scale in zip(rows, half_b, strict=True):
+        assert float(row["energy_total_J"]) == pytest.approx(
+            float(row["energy_total"]) * scale, rel=1e-12)
+        assert float(row["baseline_total_J"]) == pytest.approx(
+            float(row["baseline_total"]) * scale, rel=1e-12)
+    unit, name = data.energy_unit()
+    np.testing.assert_allclose(data.energy("energy/total"),
+                               data.arrays["energy/total"] * half_b / unit, rtol=1e-12)
+    from foldopt.plots_sweep import axis_figure
+
+    assert axis_figure(data, 0).axes[0].get_title() == f"total energy ({name})"
+
+
+def test_a_nondimensional_sweep_has_no_joules(tmp_path):
+    import csv
+
+    from foldopt.plots_sweep import axis_figure
+
+    path = tmp_path / "nd.yaml"
+    path.write_text("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.5}\n"
+                    "material: {K: 20, gamma0: pi/2}\nbasis: {degree: 2, nodes: 16}\n"
+                    "solver: {grid_points: 41}\n")
+    res = sweep(path, "--grid", "material.K=10,20", "--jobs", "1", "--compact",
+                "--out", tmp_path / "out")
+    assert res.exit_code == 0, res.output
+    data = sw.read_sweep(tmp_path / "out" / "sweep.h5")
+    assert np.isnan(data.arrays["energy_scale"]).all() and data.energy_unit() is None
+    np.testing.assert_array_equal(data.energy("energy/total"), data.arrays["energy/total"])
+    rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
+    assert [r["energy_total_J"] for r in rows] == ["", ""]
+    assert axis_figure(data, 0).axes[0].get_title() == "total energy"
 
 
 @pytest.mark.parametrize(("grid", "words"), [
@@ -838,7 +893,7 @@ def test_degree_and_its_error_per_point(spec_file, tmp_path):
     for a, b in zip(rows["compact"], rows["full"], strict=True):
         assert [a[c] for c in DEGREE_COLUMNS] == [b[c] for c in DEGREE_COLUMNS]
     data = sw.read_sweep(tmp_path / "compact" / "sweep.h5")
-    assert data.version == (2, 1)
+    assert data.version == (2, 2)
     assert data.arrays["degree"].tolist() == [float(r["degree"]) for r in rows["full"]]
     # resumed from the journal: the same rows
     res = sweep(spec_file, *grid, "--jobs", "1", "--cold", "--compact",
@@ -898,22 +953,31 @@ def test_journal_rows_without_degree_numbers_read_them_as_nan(tmp_path):
                    gamma_coeffs=np.ones(3), beta_left=np.ones(5), beta_right=np.ones(5),
                    gamma_mean=1.2, tau_max_abs=0.3, tau_max_abs_s=0.4, degree=7.0,
                    degree_energy_error=1e-5, degree_energy_error_relative=1e-6,
-                   degree_gamma_error=1e-4, degree_beta_error=2e-4, degree_converged=1.0)
+                   degree_gamma_error=1e-4, degree_beta_error=2e-4, degree_converged=1.0,
+                   energy_scale=1e-3)
     journal = Journal(tmp_path)
     journal.start("base", clear=True)
     journal.add(0, "a", "spec", 1.0, row)
     ((_, _, _, back),) = journal.rows()
     assert [getattr(back, n) for n in DEGREE_NUMBERS] == [7.0, 1e-5, 1e-6, 1e-4, 2e-4, 1.0]
+    assert back.energy_scale == 1e-3
     journal.close()
     db = sqlite3.connect(tmp_path / "points.sqlite")
     blob = db.execute("SELECT numbers FROM points").fetchone()[0]
-    db.execute("UPDATE points SET numbers = ?", (blob[: -8 * len(DEGREE_NUMBERS)],))
-    db.commit()
     db.close()
-    journal = Journal(tmp_path)
-    ((_, _, _, old),) = journal.rows()
-    journal.close()
-    assert all(math.isnan(getattr(old, n)) for n in DEGREE_NUMBERS)
+    # before the energy scale (sweep 2.2), and before the degree numbers too
+    for cut, gone in ((1, ["energy_scale"]), (1 + len(DEGREE_NUMBERS),
+                                              [*DEGREE_NUMBERS, "energy_scale"])):
+        db = sqlite3.connect(tmp_path / "points.sqlite")
+        db.execute("UPDATE points SET numbers = ?", (blob[: -8 * cut],))
+        db.commit()
+        db.close()
+        journal = Journal(tmp_path)
+        ((_, _, _, old),) = journal.rows()
+        journal.close()
+        assert all(math.isnan(getattr(old, n)) for n in gone)
+        assert all(getattr(old, n) == getattr(row, n) for n in DEGREE_NUMBERS
+                   if n not in gone)
     assert old.tau_max_abs_s == 0.4
 
 

@@ -60,7 +60,24 @@ def _leaves(keys: list[str]) -> list[str]:
     return leaves if len(set(leaves)) == len(leaves) else keys
 
 
+def _maps(data) -> tuple[tuple[str, str, str, str], ...]:
+    """:data:`MAPS`, the energy's title with its unit where the sweep has one."""
+    unit = data.energy_unit()
+    if unit is None:
+        return MAPS
+    return tuple((n, f"{title} ({unit[1]})" if n == "energy/total" else title, f, s)
+                 for n, title, f, s in MAPS)
+
+
+def _energy_word(data, word: str) -> str:
+    """``word`` with the energies' unit where the sweep has one (``E total (mJ)``)."""
+    unit = data.energy_unit()
+    return word if unit is None else f"{word} ({unit[1]})"
+
+
 def _map_values(data, name: str) -> np.ndarray:
+    if name.startswith(("energy/", "baseline/")):  # joules (mJ, ...) where it has units
+        return data.energy(name)
     a = np.asarray(data.arrays[name], dtype=float)
     if name == "reduction":
         return 100.0 * a
@@ -158,7 +175,8 @@ def maps_figure(data, views: list[PointView]) -> go.Figure:
     status = np.asarray(data.arrays["status"])
     number = np.arange(status.size).reshape(status.shape)
     label = np.array([v.label for v in views], dtype=object).reshape(status.shape)
-    fig = make_subplots(rows=2, cols=2, subplot_titles=[m[1] for m in MAPS],
+    maps = _maps(data)  # with the energy's unit, where the sweep has one
+    fig = make_subplots(rows=2, cols=2, subplot_titles=[m[1] for m in maps],
                         horizontal_spacing=0.14, vertical_spacing=0.16)
     keys = [key for key, _, _ in data.axes]
     point_meta = {"role": "point"}
@@ -174,7 +192,7 @@ def maps_figure(data, views: list[PointView]) -> go.Figure:
         def restyle(sl) -> dict:
             """Every trace's data for the slice ``sl``, in trace order."""
             out: dict[str, list] = {"z": [], "customdata": [], "text": [], "x": [], "y": []}
-            for name, *_ in MAPS:
+            for name, *_ in maps:
                 out["z"].append(fg.compact(cut(_map_values(data, name), sl)))
                 out["customdata"].append(cut(number, sl).tolist())
                 out["text"].append(cut(label, sl).tolist())
@@ -188,7 +206,7 @@ def maps_figure(data, views: list[PointView]) -> go.Figure:
             return out
 
         text_cells = status.shape[0] * status.shape[1] <= CELL_TEXT_LIMIT
-        for k, (name, title, _fmt, scale) in enumerate(MAPS):
+        for k, (name, title, _fmt, scale) in enumerate(maps):
             row, col = divmod(k, 2)
             sl = slices[0]
             fig.add_trace(go.Heatmap(
@@ -212,7 +230,7 @@ def maps_figure(data, views: list[PointView]) -> go.Figure:
             buttons = [dict(
                 label=", ".join(f"{n} = {data.axes[2 + d][2][i]}"
                                 for d, (n, i) in enumerate(zip(names, sl, strict=True))),
-                method="restyle", args=[restyle(sl), list(range(per_map * len(MAPS)))],
+                method="restyle", args=[restyle(sl), list(range(per_map * len(maps)))],
             ) for sl in slices]
             menus.append(dict(buttons=buttons, type="dropdown", x=0.1, y=1.1,
                               xanchor="left", yanchor="bottom"))
@@ -224,7 +242,7 @@ def maps_figure(data, views: list[PointView]) -> go.Figure:
         x = list(numbers) if numbers is not None else list(data.axes[0][2])
         flat_status = status.reshape(-1)
         labels = label.reshape(-1)
-        for k, (name, title, _fmt, _scale) in enumerate(MAPS):
+        for k, (name, title, _fmt, _scale) in enumerate(maps):
             row, col = divmod(k, 2)
             fig.add_trace(go.Scatter(
                 x=x, y=_map_values(data, name).reshape(-1), mode="lines+markers",
@@ -283,7 +301,7 @@ def point_info(view: PointView, out: Path, numbers: dict[str, float]) -> str:
     """The side card of a point: its name, status, numbers, file and page."""
     chip = {"done": "chip", "not converged": "chip warn", "failed": "chip bad"}.get(
         view.status, "chip warn")
-    rows = [("total energy", _num(numbers["energy/total"])),
+    rows = [(numbers.get("energy word", "total energy"), _num(numbers["energy/total"])),
             ("planar-uniform", _num(numbers["baseline/total"])),
             ("reduction", _num(100 * numbers["reduction"], "{:.2f} %")),
             ("fold angle γ", _num(math.degrees(numbers["gamma_min"]), "{:.1f}°") + " … "
@@ -312,10 +330,12 @@ def _num(x: float, fmt: str = "{:.5g}") -> str:
 
 def points_table(data, views: list[PointView], out: Path) -> str:
     keys = _leaves([key for key, _, _ in data.axes])
-    flat = {name: np.asarray(data.arrays[name], dtype=float).reshape(-1)
+    flat = {name: _map_values(data, name).reshape(-1) if name == "energy/total" else
+            np.asarray(data.arrays[name], dtype=float).reshape(-1)
             for name in ("energy/total", "reduction", "gamma_min", "gamma_max", "upsilon_min")}
     head = "".join(f"<th>{esc(k)}</th>" for k in keys) + (
-        "<th>status</th><th class='num'>E total</th><th class='num'>reduction</th>"
+        f"<th>status</th><th class='num'>{esc(_energy_word(data, 'E total'))}</th>"
+        "<th class='num'>reduction</th>"
         "<th class='num'>γ min (°)</th><th class='num'>γ max (°)</th>"
         "<th class='num'>Υ min</th><th>file</th><th>message</th>")
     rows = []
@@ -371,10 +391,14 @@ def sweep_page(source: Path, out: Path) -> Callable[[str | None], str]:
     options = "".join(
         f"<option value='{v.number}'{' selected' if v.number == first else ''}>"
         f"{esc(v.label)} — {esc(v.status)}</option>" for v in views)
-    flat = {name: np.asarray(a, dtype=float).reshape(-1) for name, a in data.arrays.items()
+    flat = {name: (_map_values(data, name) if name.startswith(("energy/", "baseline/"))
+                   else np.asarray(a, dtype=float)).reshape(-1)
+            for name, a in data.arrays.items()
             if name in ("energy/total", "baseline/total", "reduction", "gamma_min",
                         "gamma_max", "upsilon_min")}
-    points = [{"info": point_info(v, out, {k: a[v.number] for k, a in flat.items()}),
+    word = _energy_word(data, "total energy")
+    points = [{"info": point_info(v, out, {"energy word": word,
+                                           **{k: a[v.number] for k, a in flat.items()}}),
                "traces": point_traces(v.scene, ranges) if v.scene is not None else None,
                "scene": point_scene_layout(v.scene) if v.scene is not None else None,
                "missing": v.missing} for v in views]

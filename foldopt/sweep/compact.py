@@ -19,6 +19,7 @@ creases (a :class:`~foldopt.pattern_energy.PatternModel`) go through
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -63,4 +64,6 @@ def solve_row(spec: Spec, warm: Mapping[str, Sequence[float]] | None = None) -> 
         beta_right=np.asarray(per_side[1].side.beta, dtype=float),
         **{name: shape[name] for name in SHAPE_NUMBERS},
         **degree_numbers(model.basis.degree, solved.study),
+        energy_scale=(math.nan if spec.units is None
+                      else float(spec.units.system.energy_scale)),
     )

@@ -34,7 +34,7 @@ JOURNAL_FILES = (JOURNAL_FILE, f"{JOURNAL_FILE}-wal", f"{JOURNAL_FILE}-journal")
 #: the scalars after the energies, in the ``numbers`` blob (the shape numbers, then the
 #: degree numbers, last: a row written without them reads them as NaN)
 _SCALARS = ("reduction", "gamma_min", "gamma_max", "upsilon_min", "solve_seconds",
-            *SHAPE_NUMBERS, *DEGREE_NUMBERS)
+            *SHAPE_NUMBERS, *DEGREE_NUMBERS, "energy_scale")  # later ones: NaN in older rows
 _ARRAYS = ("tau_coeffs", "gamma_coeffs", "beta_left", "beta_right")
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);

@@ -48,7 +48,7 @@ NUMBERS = (
     *(f"energy/{p}" for p in ENERGY_PARTS), *(f"baseline/{p}" for p in ENERGY_PARTS),
     "reduction", "gamma_min", "gamma_max", "upsilon_min", "beta_left_min", "beta_left_max",
     "beta_right_min", "beta_right_max", "solve_seconds", "seconds",
-    *SHAPE_NUMBERS, *DEGREE_NUMBERS,
+    *SHAPE_NUMBERS, *DEGREE_NUMBERS, "energy_scale",
 )
 _COLUMN = {name: i for i, name in enumerate(NUMBERS)}
 
@@ -100,6 +100,10 @@ class PointRow:
     degree_gamma_error: float = math.nan
     degree_beta_error: float = math.nan
     degree_converged: float = math.nan
+    #: joules per model energy unit (``B/2``, :attr:`foldopt.units.UnitSystem.energy_scale`)
+    #: of a spec with units, NaN for a nondimensional one: a sweep over the thickness or
+    #: the modulus changes it from point to point, so energies compare in joules only
+    energy_scale: float = math.nan
 
     @property
     def outcome(self) -> str:
@@ -115,8 +119,11 @@ class PointRow:
 
     @classmethod
     def from_result(cls, result: Result) -> PointRow:
+        from foldopt.result import physical_units
+
         sol = result.solution
         shape = result.shape()
+        system = physical_units(result)
         return cls(
             converged=result.converged,
             message="" if result.converged else result.optimizer.message,
@@ -133,6 +140,7 @@ class PointRow:
             beta_right=np.asarray(sol.right.beta, dtype=float),
             **{name: shape[name] for name in SHAPE_NUMBERS},
             **degree_numbers(result.basis_degree, result.degree),
+            energy_scale=math.nan if system is None else float(system.energy_scale),
         )
 
     def numbers(self) -> np.ndarray:
@@ -143,7 +151,7 @@ class PointRow:
             out[_COLUMN[f"energy/{p}"]] = self.energy[p]
             out[_COLUMN[f"baseline/{p}"]] = self.baseline[p]
         for name in ("reduction", "gamma_min", "gamma_max", "upsilon_min", "solve_seconds",
-                     *SHAPE_NUMBERS, *DEGREE_NUMBERS):
+                     *SHAPE_NUMBERS, *DEGREE_NUMBERS, "energy_scale"):
             out[_COLUMN[name]] = getattr(self, name)
         for side in ("left", "right"):
             beta = getattr(self, f"beta_{side}")
@@ -237,6 +245,8 @@ class PointRecord:
     degree: float = math.nan
     #: 1 or 0: whether the degree study converged; NaN without one (a fixed degree)
     degree_converged: float = math.nan
+    #: joules per model energy unit (a spec with units), else NaN (:class:`PointRow`)
+    energy_scale: float = math.nan
 
     @property
     def finished(self) -> bool:
@@ -301,6 +311,7 @@ class Records:
             beta_left=left, beta_right=right, tau_coeffs=tau, gamma_coeffs=gamma,
             gamma_mean=values["gamma_mean"], tau_max_abs=values["tau_max_abs"],
             degree=values["degree"], degree_converged=values["degree_converged"],
+            energy_scale=values["energy_scale"],
         )
 
     def __iter__(self):

@@ -3,7 +3,7 @@
 Both are written whole from :class:`~foldopt.sweep.records.Records`, atomically
 (the HDF5 file is built in memory: :func:`foldopt.store.atomic_hdf5`).
 
-``sweep.h5`` (format ``foldopt-sweep``, version 2.1; 1.x and 2.0 files still read):
+``sweep.h5`` (format ``foldopt-sweep``, version 2.2; 1.x, 2.0 and 2.1 files still read):
 root attributes ``format``, ``format_version``, ``format_version_minor``,
 ``foldopt_version``, ``created``, ``name``, ``sweep_yaml`` (the grid),
 ``spec_yaml`` (the base spec), ``zip``, ``compact``, ``points``, ``done``,
@@ -25,7 +25,9 @@ point), ``gamma_mean``, ``tau_max_abs``, ``tau_max_abs_s`` (the shape,
 ``degree_energy_error``, ``degree_energy_error_relative``,
 ``degree_gamma_error``, ``degree_beta_error`` (the estimate of its truncation
 error, :class:`foldopt.convergence.DegreeStudy`) and ``degree_converged`` (1 or
-0; these five NaN where the point has no estimate: a fixed degree), ``warm``,
+0; these five NaN where the point has no estimate: a fixed degree),
+``energy_scale`` (joules per model energy unit, ``B/2``, of a spec with units;
+NaN without: the energies above times it are joules; 2.2), ``warm``,
 ``file``, ``start``, ``message``; ``/tau_coeffs``, ``/gamma_coeffs`` with a
 last dimension of coefficients (NaN-padded where the basis size varies);
 ``/t`` the normalized arc length ``(s - s0) / (s1 - s0)``;
@@ -78,7 +80,7 @@ CSV_COLUMNS = (
     "beta_left_max", "beta_right_min", "beta_right_max", "upsilon_min",
     "iterations", "evaluations", "seconds", "degree", "degree_energy_error",
     "degree_energy_error_relative", "degree_gamma_error", "degree_beta_error",
-    "degree_converged", "message",
+    "degree_converged", "energy_total_J", "baseline_total_J", "message",
 )
 #: The CSV columns from :data:`~foldopt.sweep.records.NUMBERS`, after the axis values.
 _CSV_NUMBERS = ("energy/total", "energy/bending_left", "energy/bending_right",
@@ -112,6 +114,8 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
     degree = _COLUMN["degree"]
     errors = [_COLUMN[n] for n in DEGREE_NUMBERS[1:-1]]
     converged = _COLUMN["degree_converged"]
+    total, base, scale = (_COLUMN[n] for n in ("energy/total", "baseline/total",
+                                               "energy_scale"))
     columns = [[str(v) for v in a.values] if _integers(a.values) else
                [_num(x) for x in a.numbers] if a.numbers is not None else a.labels
                for a in plan.axes]
@@ -130,7 +134,9 @@ def write_summary_csv(path: Path, plan, records: Records) -> None:
                 *(_num(row[c]) for c in after),
                 iterations if iterations >= 0 else "", evaluations if evaluations >= 0 else "",
                 _num(row[sec]), int(row[degree]) if math.isfinite(row[degree]) else "",
-                *(_num(row[c]) for c in errors), _flag(row[converged]), records.message[k],
+                *(_num(row[c]) for c in errors), _flag(row[converged]),
+                _num(row[total] * row[scale]), _num(row[base] * row[scale]),
+                records.message[k],
             ])
 
 
@@ -213,7 +219,7 @@ def write_sweep_h5(path: Path, plan, records: Records) -> None:
         w.put("gamma_range", num[:, _COLUMN["gamma_max"]] - num[:, _COLUMN["gamma_min"]])
         for name in ("upsilon_min", "beta_left_min", "beta_left_max", "beta_right_min",
                      "beta_right_max", "solve_seconds", "seconds", *SHAPE_NUMBERS,
-                     *DEGREE_NUMBERS):
+                     *DEGREE_NUMBERS, "energy_scale"):
             w.put(name, num[:, _COLUMN[name]])
         w.put("iterations", records.counts[:, 0])
         w.put("evaluations", records.counts[:, 1])
@@ -272,6 +278,25 @@ class SweepData:
     version: tuple[int, int] = h5format.SWEEP.version
     #: the unit of an axis's numbers, by key, for axes whose values carry one
     units: dict[str, str] = field(default_factory=dict)
+
+    def energy_unit(self) -> tuple[float, str] | None:
+        """Where the sweep's spec has units (``energy_scale``, format 2.2): the unit its
+        energies read best in, as ``(joules, name)`` (``(1e-3, "mJ")``); else None (the
+        energies are nondimensional: comparable only where ``B`` does not vary)."""
+        from foldopt.units import energy_unit
+
+        scale = self.arrays.get("energy_scale")
+        if scale is None or not np.isfinite(scale).any():
+            return None
+        joules = np.abs(np.asarray(self.arrays["energy/total"], float) * scale)
+        return energy_unit(float(np.nanmax(joules)) if np.isfinite(joules).any() else 1.0)
+
+    def energy(self, name: str) -> np.ndarray:
+        """The energy array ``name`` (``energy/total``, ``baseline/total``, ...) in
+        :meth:`energy_unit`'s unit where the sweep has one, else nondimensional."""
+        values = np.asarray(self.arrays[name], float)
+        unit = self.energy_unit()
+        return values if unit is None else values * self.arrays["energy_scale"] / unit[0]
 
     def axis_label(self, k: int) -> str:
         """Axis ``k``'s key, with its unit if it has one: ``material.thickness (mm)``."""
@@ -373,7 +398,7 @@ def _read(f, path: Path) -> SweepData:
     for name in ("file", "message", "outcome"):  # result file, failure message, outcome
         if h5format.has(f, name):
             arrays[name] = h5format.dataset(f, name, kinds="text", shape=shape)
-    for name in (*SHAPE_NUMBERS, *DEGREE_NUMBERS):
+    for name in (*SHAPE_NUMBERS, *DEGREE_NUMBERS, "energy_scale"):
         if h5format.has(f, name):
             arrays[name] = _numbers(f, name, shape)
     t = None
