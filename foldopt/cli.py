@@ -440,6 +440,9 @@ def _sweep_pointer(path: Path, as_json: bool) -> None:
     counts = {"points": int(status.size)}
     for key in ("done", "not converged", "failed"):
         counts[key.replace(" ", "_")] = int(np.count_nonzero(status == STATUS_CODES[key]))
+    outcome = data.arrays.get("outcome")  # 2.0 on: how many of the done relax flat
+    flat = (None if outcome is None
+            else int(np.count_nonzero(np.asarray(outcome).astype(str) == "flat")))
     name, axes, compact = data.name, [key for key, _, _ in data.axes], data.compact
     files = data.arrays.get("file")
     kept = 0 if files is None else int(sum(1 for x in files.ravel() if x))
@@ -448,12 +451,14 @@ def _sweep_pointer(path: Path, as_json: bool) -> None:
     if as_json:
         typer.echo(json.dumps({"name": name, "sweep": str(path), "summary_csv": str(csv),
                                "axes": axes, "compact": compact, "result_files": kept,
-                               **counts, **({"degree": degree} if degree else {})}))
+                               **counts, **({"flat": flat} if flat is not None else {}),
+                               **({"degree": degree} if degree else {})}))
         return
     out.print(f"[bold]{escape(name)}[/]: a sweep summary (not a single result) over "
               f"{escape(', '.join(axes)) or 'no axes'}: {counts['points']} points, "
-              f"{counts['done']} done, {counts['not_converged']} not converged, "
-              f"{counts['failed']} failed")
+              f"{counts['done']} done"
+              + (f" ({flat} of them relax flat)" if flat else "")
+              + f", {counts['not_converged']} not converged, {counts['failed']} failed")
     if degree:
         span = (str(degree["min"]) if degree["min"] == degree["max"]
                 else f"{degree['min']}..{degree['max']}")

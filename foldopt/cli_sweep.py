@@ -90,7 +90,9 @@ class _Display:
                         from foldopt.units import format_energy
 
                         joules = f" ({format_energy(record.energy['total'] * record.energy_scale)})"
-                    what = (f"{record.status}, E = {record.energy['total']:.8g}{joules}, "
+                    status = (f"{record.status} (relaxes flat)" if record.outcome == "flat"
+                              else record.status)
+                    what = (f"{status}, E = {record.energy['total']:.8g}{joules}, "
                             f"reduction {100 * record.reduction:.2f} %")
                     if math.isfinite(record.degree):
                         what += f", degree {int(record.degree)}"
@@ -134,7 +136,9 @@ def _report(report, console: Console) -> None:
             console.print(f"... and {len(failures) - MAX_FAILURES_SHOWN} more in "
                           f"{escape(str(report.out / sw.SUMMARY_FILE))}")
     n = len(report.records)
-    parts = [f"{report.done} of {n} points done"]
+    flat = records.outcomes().count("flat")
+    parts = [f"{report.done} of {n} points done"
+             + (f" ({flat} of them relax flat)" if flat else "")]
     if report.resumed:
         parts.append(f"{report.resumed} kept from before")
     if report.warm:

@@ -791,8 +791,16 @@ def test_outcome_and_shape_per_point(spec_file, tmp_path):
         res = sweep(spec_file, "--set", "fold.mode=natural", "--grid", "material.K=1,100",
                     "--jobs", "1", "--cold", "--out", out, *(["--compact"] * (mode == "compact")))
         assert res.exit_code == 0, res.output
+        text = " ".join(res.output.split())  # the progress lines and the end say "flat"
+        assert "K=1: done (relaxes flat), E = " in text and "K=100: done, E = " in text
+        assert "2 of 2 points done (1 of them relax flat)" in text
         with open(out / "summary.csv", newline="") as f:
             rows[mode] = list(csv.DictReader(f))
+    info = runner.invoke(app, ["info", str(tmp_path / "full" / "sweep.h5")])
+    assert "2 done (1 of them relax flat), 0 not converged" in " ".join(info.output.split())
+    summary = json.loads(runner.invoke(app, ["info", str(tmp_path / "full" / "sweep.h5"),
+                                             "--json"]).stdout)
+    assert (summary["done"], summary["flat"]) == (2, 1)
     names = ("gamma_min", "gamma_mean", "gamma_max", "tau_max_abs", "tau_max_abs_s")
     assert [r["outcome"] for r in rows["full"]] == ["flat", "folded"]
     for r in rows["full"]:
