@@ -87,6 +87,9 @@ def _outcome_line(result) -> str:
     from foldopt.conventions import FLAT, FLAT_GAMMA, FOLDED
 
     if result.status == FOLDED:
+        if result.degree is not None and not result.degree.converged:
+            return ("outcome: [green]folded[/] (converged), [bold yellow]but not converged in "
+                    "degree[/]: the fold may still change at a higher degree (basis, below)")
         return "outcome: [green]folded[/] (converged)"
     if result.status == FLAT:
         return ("outcome: [bold yellow]flat[/]: the sheet relaxes flat (the fold angle is at "

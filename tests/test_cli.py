@@ -308,3 +308,34 @@ def test_a_closed_output_pipe_exits_141_not_1(real_small_result_h5, tmp_path, ar
         os.close(write)
     assert done.returncode == EXIT_CLOSED_PIPE == 141, done.stderr
     assert b"Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("converged", [True, False])
+def test_a_fold_not_converged_in_degree_says_so_at_the_top(real_small_result, converged):
+    """The outcome line (the first a user reads) and the page's header say when the
+    degree study did not converge, not only the basis line further down."""
+    import dataclasses
+    import io
+    from pathlib import Path
+
+    from rich.console import Console
+
+    from foldopt.cli import print_summary
+    from foldopt.convergence import DegreeStudy
+    from foldopt.report.result_page import header_html
+
+    study = DegreeStudy(auto=True, degree=32, compared_with=16, degrees=(4, 8, 16, 32),
+                        energies=(1.0, 0.99, 0.985, 0.984), energy_error=1e-4,
+                        energy_error_relative=1e-4, gamma_error=3e-4, beta_error=0.013,
+                        converged=converged, tolerance=1e-3, angle_tolerance=0.01)
+    r = dataclasses.replace(real_small_result, degree=study)
+    out = io.StringIO()
+    print_summary(r, "x.h5", Console(file=out, width=400))
+    outcome = next(x for x in out.getvalue().splitlines() if x.startswith("outcome:"))
+    page = header_html(r, Path("x.h5"))
+    if converged:
+        assert outcome == "outcome: folded (converged)"
+        assert "not converged in degree" not in page
+    else:
+        assert outcome.startswith("outcome: folded (converged), but not converged in degree")
+        assert ">not converged in degree</span>" in page

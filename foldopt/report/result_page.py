@@ -122,6 +122,9 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     opt = result.optimizer
     chip = ('<span class="chip">converged</span>' if opt.success
             else '<span class="chip bad">NOT converged</span>')
+    if result.degree is not None and not result.degree.converged:  # as the summary says
+        chip += (' <span class="chip warn" title="the fold may still change at a higher '
+                 'degree: raise basis.max_degree">not converged in degree</span>')
     rows = crease_rows(result)
     g_lo, g_hi = min(r["gamma_min"] for r in rows), max(r["gamma_max"] for r in rows)
     cards = [
