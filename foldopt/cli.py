@@ -98,6 +98,27 @@ def _outcome_line(result) -> str:
     return "outcome: [bold red]NOT converged[/] (see optimizer below)"
 
 
+def _largest_at(s, values, closed: bool = False, digits: float = 1e-3) -> list[float]:
+    """Where ``|values|`` is largest, to the digits the summary prints: the largest
+    point of each stretch of the grid within ``digits`` (relative) of the maximum. Two
+    ends that tie (the quarter circle's torsion, 1.00039 and 1.00039) are both named,
+    where ``argmax`` named the one the last digits favour. ``closed``: the grid's last
+    point is its first, and a stretch may run through it."""
+    import numpy as np
+
+    s, a = np.asarray(s, dtype=float), np.abs(np.asarray(values, dtype=float))
+    if closed:
+        s, a = s[:-1], a[:-1]
+    near = a >= a.max() * (1.0 - digits)
+    starts = np.flatnonzero(near & ~np.concatenate([[False], near[:-1]]))
+    ends = np.flatnonzero(near & ~np.concatenate([near[1:], [False]]))
+    best = [i + int(np.argmax(a[i:j + 1])) for i, j in zip(starts, ends, strict=True)]
+    if closed and len(best) > 1 and near[0] and near[-1]:  # one stretch through s = 0
+        first, last = best[0], best.pop()
+        best[0] = first if a[first] >= a[last] else last
+    return sorted(float(s[i]) for i in best)
+
+
 def _shape_line(result, system=None) -> str:
     """The fold's shape in numbers: fold angle, torsion, planar deviation (lengths in the
     spec's unit when it has units)."""
@@ -105,10 +126,13 @@ def _shape_line(result, system=None) -> str:
     scale, unit = (system.length(1.0), f" {system.length_unit}") if system is not None \
         else (1.0, "")
     per = f" 1/{system.length_unit}" if system is not None else ""
+    places = ([shape["tau_max_abs_s"]] if result.creases
+              else _largest_at(result.solution.fields.s, result.solution.fields.tau,
+                               closed=result.closed))
     return (f"shape: fold angle gamma min {shape['gamma_min']:.4g} / mean "
             f"{shape['gamma_mean']:.4g} / max {shape['gamma_max']:.4g} rad; largest torsion "
             f"|tau| {shape['tau_max_abs'] / scale:.3g}{per} at s = "
-            f"{shape['tau_max_abs_s'] * scale:.4g}{unit}"
+            + " and ".join(f"{s * scale:.4g}" for s in places) + unit
             + (f" of crease {int(shape['tau_max_abs_crease'])}" if result.creases else "")
             + f"; {'every crease' if result.creases else 'crease'} at most "
             f"{shape['planar_deviation_max'] * scale:.3g}{unit} from its best-fit plane")

@@ -17,7 +17,8 @@ from foldopt.cli_common import fail, input_file, output_file, output_folder
 
 def plot(
     results: Annotated[
-        list[Path], typer.Argument(metavar="RESULT.h5...", help="One or more foldopt result files.")
+        list[Path], typer.Argument(metavar="RESULT.h5...",
+                                   help="One or more foldopt result files, or a sweep.h5.")
     ],
     out: Annotated[
         Path | None,
@@ -50,8 +51,10 @@ def plot(
                           "1 on systems without fork)."),
     ] = None,
 ) -> None:
-    """Draw the figures of one result, the overlays of several (labelled by what differs,
-    named after the inputs), or a sweep.h5's figures."""
+    """Draw the figures of a result, the overlays of several, or a sweep's figures.
+
+    Several results: overlays labelled by what differs, named after the inputs. A
+    sweep.h5: its figures, as plot-sweep draws them."""
     from foldopt import h5format
     from foldopt.store import ResultFileError
 

@@ -42,8 +42,9 @@ def report(
         help="Put plotly.js in this folder (shared by every page that names it) "
              "instead of inside the page.")] = None,
 ) -> None:
-    """Write one self-contained HTML page of a result or a sweep: the folded sheet in 3-D,
-    the flat pattern, the fields along the crease, the numbers."""
+    """Write one self-contained HTML page of a result or a sweep.
+
+    The folded sheet in 3-D, the flat pattern, the fields along the crease, the numbers."""
     if not os.path.isdir(source):  # a sweep's folder is read as its sweep.h5
         input_file(source)
     typer.echo(str(write_page(source, output, assets)))

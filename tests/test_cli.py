@@ -6,6 +6,7 @@ import json
 import math
 
 import h5py
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -339,3 +340,20 @@ def test_a_fold_not_converged_in_degree_says_so_at_the_top(real_small_result, co
     else:
         assert outcome.startswith("outcome: folded (converged), but not converged in degree")
         assert ">not converged in degree</span>" in page
+
+
+def test_the_largest_torsion_names_every_place_that_ties():
+    """The quarter circle's torsion is as large at both ends, to 1e-5: the summary names
+    both, where the largest grid value named the end the optimizer's last digits
+    favoured (s = 0 on one machine, pi/2 on another)."""
+    from foldopt.cli import _largest_at
+
+    s = np.linspace(0.0, np.pi / 2, 201)
+    tau = -1.00039 * np.cos(2 * s) * (1 + 7e-6 * s)  # ends -1.00039 and +1.00040
+    assert _largest_at(s, tau) == [0.0, np.pi / 2]
+    assert _largest_at(s, tau * (1 + 0.01 * s)) == [np.pi / 2]  # 1.6 % apart: one place
+    peak = np.exp(-((s - 0.7) ** 2) / 0.01)  # a smooth peak: several grid points near
+    assert _largest_at(s, peak) == [s[np.argmax(peak)]]
+    loop = np.linspace(0.0, 2 * np.pi, 101)  # a closed crease: the last point is the first
+    assert _largest_at(loop, 1 + np.cos(loop), closed=True) == [0.0]  # not 0 and 2 pi
+    assert _largest_at(loop, 1 + np.cos(2 * loop), closed=True) == [0.0, loop[50]]
