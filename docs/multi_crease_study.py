@@ -38,7 +38,8 @@ import study_cases  # beside this script
 import yaml
 from study_cases import Case, solve
 
-from foldopt.export_pattern import MV_COLORS, build_pattern_mesh
+from foldopt.export import MV_COLORS
+from foldopt.export_pattern import build_pattern_mesh
 from foldopt.plots_pattern import crease_fields_figure, pattern_figure, pattern_folded_figure
 from foldopt.result import Result, crease_rows, crossed_rulings, pattern_creases
 

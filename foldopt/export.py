@@ -566,9 +566,15 @@ def write_mesh(
 SVG_NS = "http://www.w3.org/2000/svg"
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 
+#: Mountain and valley colours (the usual origami ones: red mountain, blue valley), of
+#: the crease in every crease pattern (one crease or several) and the pattern figures.
+MV_COLORS = {"M": "#d00000", "V": "#0050d0"}
+#: What ``M`` and ``V`` stand for (legends).
+MV_WORDS = {"M": "mountain", "V": "valley"}
+
 _SVG_STYLE = {
     "outline": "fill:none;stroke:#000000;stroke-width:{w}",
-    "crease": "fill:none;stroke:#d00000;stroke-width:{w}",
+    "crease": "fill:none;stroke:{c};stroke-width:{w}",
     "rulings-left": "fill:none;stroke:#0072b2;stroke-width:{w};stroke-dasharray:{d}",
     "rulings-right": "fill:none;stroke:#e69f00;stroke-width:{w};stroke-dasharray:{d}",
     # a drawn crease's drawn points, over the fitted crease: thin, dotted, a reference
@@ -701,9 +707,14 @@ def write_pattern_svg(
     title = ET.SubElement(svg, f"{{{SVG_NS}}}title")
     scale = "true size" if unit != "model unit" else f"1 model unit = {unit_mm:g} mm"
     title.text = f"foldopt crease pattern: {result.name} (lengths in mm, {scale})"
+    # mountain or valley seen from +z, the side drawn (as the FOLD file and the patterns
+    # of several creases): coloured so
+    mv = "V" if float(np.mean(valley_along(config))) >= 0.5 else "M"
     desc = ET.SubElement(svg, f"{{{SVG_NS}}}desc")
     desc.text = (f"Units: millimetres; one user unit of the viewBox is 1 mm ({scale}). "
-                 f"Layers: outline (cut), crease, rulings-left, rulings-right (hinge lines)"
+                 f"Layers: outline (cut), crease (a {MV_WORDS[mv]} seen from this side: "
+                 f"{'blue' if mv == 'V' else 'red'}), rulings-left, rulings-right (hinge "
+                 f"lines)"
                  + (", drawn-curve (the drawn points the crease was fitted to, from "
                     f"{result.curve.source}: a reference, not to cut)"
                     if result.curve is not None else "") + ".")
@@ -718,7 +729,7 @@ def write_pattern_svg(
                 "id": name,
                 f"{{{INKSCAPE_NS}}}groupmode": "layer",
                 f"{{{INKSCAPE_NS}}}label": name,
-                "style": _SVG_STYLE[name].format(w=stroke, d=dash),
+                "style": _SVG_STYLE[name].format(w=stroke, d=dash, c=MV_COLORS[mv]),
             },
         )
 

@@ -33,6 +33,7 @@ import numpy as np
 from foldopt.conventions import EXIT_EDGE
 from foldopt.export import (
     INKSCAPE_NS,
+    MV_COLORS,
     SVG_NS,
     Mesh,
     _area,
@@ -50,10 +51,6 @@ from foldopt.result import (
     valley_along,
 )
 
-#: Mountain and valley colours (the usual origami ones: red mountain, blue valley).
-MV_COLORS = {"M": "#d00000", "V": "#0050d0"}
-#: What ``M`` and ``V`` stand for (legends).
-MV_WORDS = {"M": "mountain", "V": "valley"}
 #: Colours of the strips between two creases, inside to outside (a qualitative palette,
 #: Okabe-Ito without black; the figures and the report pages share it).
 STRIP_COLORS = ("#56B4E9", "#E69F00", "#009E73", "#CC79A7", "#F0E442", "#0072B2", "#D55E00")

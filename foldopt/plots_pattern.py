@@ -15,11 +15,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from foldopt.export import MV_COLORS, MV_WORDS
 from foldopt.export_pattern import (
     BAND_COLOR,
     BAND_RULING_COLOR,
-    MV_COLORS,
-    MV_WORDS,
     build_pattern_mesh,
     pattern_outline,
     strip_color,

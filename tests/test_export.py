@@ -445,3 +445,22 @@ def test_export_of_a_result_that_did_not_converge_warns(tmp_path, figures_app,
     res = CliRunner().invoke(figures_app, ["export", str(write_result(
         r, tmp_path / "ok.h5")), "--pattern", str(tmp_path / "q.svg")])
     assert "did not converge" not in res.stderr
+
+
+def test_the_svg_crease_is_coloured_as_the_fold_file_assigns_it(tmp_path, figures_app,
+                                                                synthetic_quarter_circle_h5):
+    """One crease's SVG colours it as mountain (red) or valley (blue) seen from the side
+    drawn, as the FOLD file assigns it and as a pattern of several creases colours
+    them; it was red (the mountain colour) for the quarter circle, a valley."""
+    from foldopt.export import MV_COLORS, SVG_NS
+
+    svg, fold = tmp_path / "p.svg", tmp_path / "p.fold"
+    res = CliRunner().invoke(figures_app, ["export", str(synthetic_quarter_circle_h5),
+                                           "--pattern", str(svg), "--fold", str(fold)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(fold.read_text())
+    creased = [a for a in data["edges_assignment"] if a in ("M", "V")]
+    mv = max(set(creased), key=creased.count)
+    layer = next(g for g in ET.parse(svg).getroot().iter(f"{{{SVG_NS}}}g")
+                 if g.get("id") == "crease")
+    assert f"stroke:{MV_COLORS[mv]};" in layer.get("style")

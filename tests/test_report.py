@@ -497,7 +497,8 @@ def test_pattern_page_colours_creases_by_mountain_valley_and_strips_apart(small_
     the pattern, as ``foldopt plot`` draws them (``MV_COLORS``), its legend naming which;
     the rulings of the strips between creases one distinct colour each
     (``strip_color``, the palette of the PNG pattern), the bands grey."""
-    from foldopt.export_pattern import BAND_RULING_COLOR, MV_COLORS, MV_WORDS, strip_color
+    from foldopt.export import MV_COLORS, MV_WORDS
+    from foldopt.export_pattern import BAND_RULING_COLOR, strip_color
     from foldopt.store import read_result
 
     r = read_result(small_pleat_h5)

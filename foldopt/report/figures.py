@@ -17,8 +17,8 @@ import plotly.graph_objects as go
 from plotly.colors import get_colorscale
 
 from foldopt.conventions import SIDES
-from foldopt.export import ruling_indices
-from foldopt.export_pattern import BAND_RULING_COLOR, MV_COLORS, strip_color
+from foldopt.export import MV_COLORS, ruling_indices
+from foldopt.export_pattern import BAND_RULING_COLOR, strip_color
 from foldopt.report.labels import DENSITY, LENGTH, MODEL, PER_LENGTH, PageUnits
 from foldopt.report.scene import COLOR_FIELDS, Crease, FlatPiece, RuledSurface, RulingFamily, Scene
 from foldopt.result import Configuration, Result
@@ -131,7 +131,7 @@ def _hover_text(item: RuledSurface | FlatPiece, field: str, units: PageUnits = M
 
 def crease_color(crease: Crease, several: bool) -> str:
     """A crease's colour in both views, as in ``foldopt plot``'s figures: of several
-    creases red mountain, blue valley (``foldopt.export_pattern.MV_COLORS``); a single
+    creases red mountain, blue valley (``foldopt.export.MV_COLORS``); a single
     crease black (mountain or valley only as seen from one face, and its left side's
     rulings are blue)."""
     return MV_COLORS[crease.assignment] if several else CREASE_COLOR

@@ -29,8 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foldopt.conventions import SIDES
-from foldopt.export import build_mesh, ruling_indices, sheet_loops
-from foldopt.export_pattern import MV_WORDS
+from foldopt.export import MV_WORDS, build_mesh, ruling_indices, sheet_loops
 from foldopt.report.labels import DENSITY, MODEL, PageUnits
 from foldopt.result import Configuration, Result, pattern_creases, strips
 
