@@ -691,7 +691,18 @@ def _expression(value: Any, key: str, length: float | None = None,
     try:
         return compile_expression(value, variables=("s",))
     except ExpressionError as error:
-        if length is None or not isinstance(value, str):
+        if not isinstance(value, str):
+            raise SpecError(key, str(error)) from error
+        if length is None:  # "0.8 mm" in a nondimensional spec: say why it is refused
+            try:
+                q = un.parse_quantity(value)
+            except un.UnitError:
+                raise SpecError(key, str(error)) from error
+            if q.unit is not None:
+                raise SpecError(key, f"{value!r} has a unit, but this spec has no units: "
+                                "section (its lengths are numbers in one model unit); add "
+                                "units: {length: mm} (docs/units.md), or give a number"
+                                ) from None
             raise SpecError(key, str(error)) from error
         try:
             un.parse_quantity(value)

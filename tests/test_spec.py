@@ -485,3 +485,16 @@ def test_override_values_are_yaml_1_2_numbers():
 
     assert parse_overrides(["material.K=1:30"]) == [("material.K", "1:30")]
     assert parse_overrides(["solver.margin=1e-3"]) == [("solver.margin", 0.001)]
+
+
+@pytest.mark.parametrize(("item", "key"), [("sheet.width=0.8 mm", "sheet.width"),
+                                           ("crease.kappa_g=0.01 1/mm", "crease.kappa_g")])
+def test_a_unit_in_a_spec_without_units_says_so(item, key):
+    """``0.8 mm`` where the spec has no ``units:``: refused, saying why (it read as an
+    expression's syntax error at column 5)."""
+    with pytest.raises(SpecError) as info:
+        spec_from_yaml(FULL, [item])
+    assert info.value.key == key and "has a unit, but this spec has no units:" in str(
+        info.value)
+    with pytest.raises(SpecError, match="invalid syntax"):  # not a quantity: as before
+        spec_from_yaml(FULL, ["sheet.width=0.8 s +"])
