@@ -275,8 +275,12 @@ def print_summary(result, output: str, console: Console = out) -> None:
     else:
         console.print(f"basis: {first}degree {result.basis_degree} (fixed; --check-degree "
                       f"estimates its error){later}")
+    study = result.degree
+    every = (f" (at degree {study.degree}; every degree solved, "
+             f"{', '.join(str(d) for d in study.degrees)}: {sum(study.seconds):.2f} s)"
+             if study is not None and len(study.seconds) > 1 else "")
     console.print(f"optimizer: {status} ({escape(opt.message)}); {opt.iterations} iterations, "
-                  f"{opt.evaluations} evaluations, {opt.seconds:.2f} s")
+                  f"{opt.evaluations} evaluations, {opt.seconds:.2f} s{every}")
     console.print(f"smallest upsilon at the exits: {opt.constraint_margin:.4g} "
                   f"(required >= {opt.margin_required:g})")
     for crossing in crossed_rulings(result):

@@ -98,6 +98,9 @@ class DegreeStudy:
     converged: bool
     tolerance: float
     angle_tolerance: float
+    #: the optimizer's seconds at each degree of ``degrees`` (the reported one's is the
+    #: result's ``/optimizer``); empty in a file before result format 2.2
+    seconds: tuple[float, ...] = ()
 
     @classmethod
     def of(cls, reported: Comparable, other: Comparable, tried: Sequence[Comparable], *,
@@ -134,4 +137,4 @@ class DegreeStudy:
                 "energy_error_relative": self.energy_error_relative,
                 "gamma_error": self.gamma_error, "beta_error": self.beta_error,
                 "converged": self.converged, "tolerance": self.tolerance,
-                "angle_tolerance": self.angle_tolerance}
+                "angle_tolerance": self.angle_tolerance, "seconds": list(self.seconds)}

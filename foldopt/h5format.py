@@ -50,7 +50,7 @@ class FileType:
     noun: str
 
 
-RESULT = FileType("foldopt-result", (2, 1), reads=(1, 2), noun="foldopt result")
+RESULT = FileType("foldopt-result", (2, 2), reads=(1, 2), noun="foldopt result")
 #: sweep summaries: 2.0 keeps the axis labels in ``/labels/<key>`` datasets (1.x: an
 #: attribute, which HDF5 cannot make larger than 64 kB: about 4,000 labels)
 SWEEP = FileType("foldopt-sweep", (2, 2), reads=(1, 2), noun="foldopt sweep summary")

@@ -615,6 +615,8 @@ def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool
                            tolerance=s.tolerance, angle_tolerance=s.angle_tolerance)
     if b.auto and not converged:  # the study says it, and so does the status
         study = dataclasses.replace(study, converged=False)
+    study = dataclasses.replace(study, seconds=tuple(float(x.solution.seconds)
+                                                     for x in solved))
     return reported, study
 
 

@@ -445,7 +445,9 @@ def _read_degree(f: h5py.File) -> DegreeStudy | None:
         energy_error_relative=float(a["energy_error_relative"]),
         gamma_error=float(a["gamma_error"]), beta_error=float(a["beta_error"]),
         converged=bool(a["converged"]), tolerance=float(a["tolerance"]),
-        angle_tolerance=float(a["angle_tolerance"]))
+        angle_tolerance=float(a["angle_tolerance"]),
+        seconds=(tuple(float(x) for x in np.atleast_1d(a["seconds"]))  # format 2.2
+                 if "seconds" in a else ()))
 
 
 def _read_creases(f: h5py.File) -> tuple[CreaseResult, ...]:

@@ -121,3 +121,42 @@ def test_auto_that_did_not_converge_at_its_first_degree_says_so(tmp_path):
     assert out.exit_code == 1, out.output
     assert (f"basis: degree {AUTO_DEGREES[0]} (auto, not raised: the solve did not "
             "converge at it)") in out.stdout
+
+
+def test_the_study_keeps_every_degree_s_time_and_the_summary_sums_them(tmp_path):
+    """The optimizer's seconds at each degree solved (result 2.2, ``/degree`` attribute
+    ``seconds``): the reported degree's is the result's ``/optimizer`` time, and the
+    summary adds their sum (a long auto solve said only the last degree's time)."""
+    import io
+
+    from rich.console import Console
+
+    from foldopt.cli import print_summary
+    from foldopt.store import read_result, write_result
+
+    result = run(parse_spec(quarter(0.5, solver__grid_points=41)))
+    study = result.degree
+    assert study is not None and len(study.seconds) == len(study.degrees) >= 2
+    assert all(s > 0 for s in study.seconds)
+    assert study.seconds[study.degrees.index(study.degree)] == result.optimizer.seconds
+    back = read_result(write_result(result, tmp_path / "r.h5")).degree
+    assert back.seconds == study.seconds
+    out = io.StringIO()
+    print_summary(result, "r.h5", Console(file=out, width=400))
+    line = next(x for x in out.getvalue().splitlines() if x.startswith("optimizer:"))
+    degrees = ", ".join(map(str, study.degrees))
+    assert line.endswith(f"(at degree {study.degree}; every degree solved, {degrees}: "
+                         f"{sum(study.seconds):.2f} s)")
+
+
+def test_a_study_from_before_result_2_2_reads_without_seconds(tmp_path):
+    import h5py
+
+    from foldopt.store import read_result, write_result
+
+    path = write_result(run(parse_spec(quarter(0.5, solver__grid_points=41))),
+                        tmp_path / "r.h5")
+    with h5py.File(path, "a") as f:
+        del f["degree"].attrs["seconds"]
+        f.attrs["format_version_minor"] = 1
+    assert read_result(path).degree.seconds == ()

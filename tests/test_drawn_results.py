@@ -51,7 +51,7 @@ def test_the_result_records_the_curve_its_fit_and_its_points(drawn):
     _, fitted = load_curve(svg, element="crease")
     with h5py.File(path, "r") as f:
         assert (int(f.attrs["format_version"]), int(f.attrs["format_version_minor"])) \
-            == h5format.RESULT.version == (2, 1)
+            == h5format.RESULT.version == (2, 2)
         a = f["curve"].attrs
         assert Path(a["file"]) == svg.resolve()
         assert a["element"] == "crease" and a["unit"] == 1.0 and np.isnan(a["smoothing"])

@@ -49,7 +49,7 @@ def single():
 def test_pattern_file_is_format_2_with_a_group_per_crease_and_strip(pleat, pleat_h5):
     with h5py.File(pleat_h5, "r") as f:
         assert (int(f.attrs["format_version"]), int(f.attrs["format_version_minor"])) \
-            == h5format.RESULT.version == (2, 1)
+            == h5format.RESULT.version == (2, 2)
         assert int(f.attrs["crease_count"]) == 3
         assert sorted(f["creases"]) == ["0", "1", "2"]
         assert sorted(f["strips"]) == ["0", "1", "2", "3"]
