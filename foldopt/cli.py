@@ -373,8 +373,11 @@ def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as
         if status is not None:
             status.start()
         result = run(spec, callback=progress, check_degree=check_degree)
-    except (SheetError, InfeasibleStartError) as exc:
-        raise fail(f"{spec_path}: {exc}") from None
+    except (SheetError, InfeasibleStartError) as exc:  # its numbers are the model's
+        scale = ("" if spec.units is None else
+                 f" (lengths and s in model units: 1 model unit = "
+                 f"{spec.units.system.length_scale:.6g} {spec.units.system.length_unit})")
+        raise fail(f"{spec_path}: {exc}{scale}") from None
     finally:
         if status is not None:
             status.stop()

@@ -357,3 +357,15 @@ def test_the_largest_torsion_names_every_place_that_ties():
     loop = np.linspace(0.0, 2 * np.pi, 101)  # a closed crease: the last point is the first
     assert _largest_at(loop, 1 + np.cos(loop), closed=True) == [0.0]  # not 0 and 2 pi
     assert _largest_at(loop, 1 + np.cos(2 * loop), closed=True) == [0.0, loop[50]]
+
+
+def test_a_sheet_error_of_a_spec_with_units_says_its_numbers_are_model_units(tmp_path):
+    path = tmp_path / "pp.yaml"
+    path.write_text("units: {length: mm, scale: 100 mm}\n"
+                    "crease: {kappa_g: 1/100, s: [0, 50*pi]}\nsheet: {width: 200}\n"
+                    "material: {name: polypropylene-0.25mm, gamma0: 90 deg}\n")
+    result = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "a.h5")])
+    assert result.exit_code == 2, result.output
+    text = " ".join(result.stderr.split())
+    assert "width 2 reaches past the local radius of curvature 1" in text
+    assert text.endswith("(lengths and s in model units: 1 model unit = 100 mm)")
