@@ -22,7 +22,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from foldopt import __version__, cli_figures, cli_materials, cli_report, cli_sweep
-from foldopt.cli_common import Group, err, fail, input_file, out, output_file
+from foldopt.cli_common import Group, err, fail, input_file, model_units_note, out, output_file
 from foldopt.conventions import default_output
 
 if TYPE_CHECKING:  # the result module loads numpy: only when a command needs it
@@ -374,10 +374,7 @@ def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as
             status.start()
         result = run(spec, callback=progress, check_degree=check_degree)
     except (SheetError, InfeasibleStartError) as exc:  # its numbers are the model's
-        scale = ("" if spec.units is None else
-                 f" (lengths and s in model units: 1 model unit = "
-                 f"{spec.units.system.length_scale:.6g} {spec.units.system.length_unit})")
-        raise fail(f"{spec_path}: {exc}{scale}") from None
+        raise fail(f"{spec_path}: {exc}{model_units_note(spec)}") from None
     finally:
         if status is not None:
             status.stop()

@@ -113,6 +113,16 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
+def model_units_note(spec) -> str:
+    """For a message of the core (a sheet that cannot exist, an infeasible start) about a
+    spec with units: that its numbers are the model's, and how long a model unit is."""
+    if spec.units is None:
+        return ""
+    system = spec.units.system
+    return (f" (lengths and s in model units: 1 model unit = {system.length_scale:.6g} "
+            f"{system.length_unit})")
+
+
 def interrupted() -> typer.Exit:
     """Print ``error: interrupted (Ctrl-C)``; return the ``typer.Exit`` (130) to raise."""
     from foldopt.launch import EXIT_INTERRUPTED, INTERRUPTED

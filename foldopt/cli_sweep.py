@@ -22,7 +22,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from foldopt.cli_common import err, fail, out
+from foldopt.cli_common import err, fail, model_units_note, out
 from foldopt.conventions import DEFAULT_RUNS
 
 MAX_FAILURES_SHOWN = 20
@@ -217,6 +217,10 @@ def sweep(
         raise fail("--keep chooses the points of a --compact sweep that also get their "
                    "result file; add --compact (a full sweep writes every point's file)")
     if dry_run:
+        try:  # the folder as the run checks it
+            sw.check_folder(folder, plan)
+        except sw.SweepError as exc:
+            raise fail(str(exc)) from None
         _dry_run(plan, folder)
         return
     if not quiet:
@@ -274,11 +278,38 @@ def _dry_run(plan, folder: Path) -> None:
     for k, (name, labels) in enumerate(zip(files, plan.label_rows(), strict=True)):
         rows.append(line([str(k), name, *labels]))
     sys.stdout.write("\n".join(rows) + "\n")
-    checked = ("all specs valid" if plan.size <= FULL_CHECK_POINTS or plan.zipped
-               or len(plan.axes) == 1 else
+    whole = plan.size <= FULL_CHECK_POINTS or plan.zipped or len(plan.axes) == 1
+    impossible = _impossible_sheets(plan)
+    checked = ("all specs valid" if whole else
                "every value of every axis valid (combinations are checked as they run)")
-    out.print(f"{plan.size} points ({_axes_text(plan)}), {checked}; would write to {folder}",
+    points = f"{plan.size} point" + ("" if plan.size == 1 else "s")
+    out.print(f"{points} ({_axes_text(plan)}), {checked}; would write to {folder}",
               markup=False, soft_wrap=True)
+    for stem, why in impossible[:MAX_FAILURES_SHOWN]:
+        err.print(f"warning: {stem}: {why}", markup=False, soft_wrap=True)
+    if impossible:
+        err.print(f"warning: {len(impossible)} of the points checked have a sheet that cannot "
+                  f"exist; they would fail (the others run)", markup=False, soft_wrap=True)
+
+
+def _impossible_sheets(plan) -> list[tuple[str, str]]:
+    """The points whose sheet cannot exist (a side wider than the crease's radius of
+    curvature, a pattern over itself): those the run would record as failed. The points
+    whose specs the plan checks (every one, or one per value of each axis of a large
+    grid); each sheet built once (a sweep over the material has one sheet)."""
+    from foldopt.crease import SheetError
+    from foldopt.pipeline import build_sheet
+    from foldopt.sweep.plan import checked_points
+
+    out = []
+    stems = list(plan.stems())
+    for k in checked_points(plan):
+        spec = plan.spec(k)
+        try:
+            build_sheet(spec)
+        except SheetError as exc:
+            out.append((stems[k], f"{exc}{model_units_note(spec)}"))
+    return out
 
 
 def _run(plan, folder: Path, quiet: bool, **options):

@@ -1020,3 +1020,27 @@ def test_summary_csv_writes_whole_number_axes_as_given(tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["creases.count"] for r in rows] == ["2", "2", "3", "3"]
     assert [r["material.gamma0"] for r in rows] == ["1.5", "2.0", "1.5", "2.0"]
+
+
+def test_dry_run_checks_the_folder_and_the_sheets_as_the_run_does(tmp_path):
+    """``--dry-run`` refuses the folder the run would refuse (not empty, not a sweep),
+    and names the points whose sheet cannot exist (the run records them as failed);
+    a sweep of one point says "1 point"."""
+    path = tmp_path / "pp.yaml"
+    path.write_text(PHYSICAL)  # a 100 mm radius: a 120 mm side folds back on itself
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("x")
+    res = sweep(path, "--grid", "sheet.width=40mm,60mm", "--dry-run", "--out", mine)
+    assert res.exit_code == 2 and "the folder is not empty and is not a foldopt sweep" in \
+        " ".join(res.output.split())
+    res = sweep(path, "--grid", "sheet.width=80mm,120mm", "--dry-run", "--out",
+                tmp_path / "new")
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.stderr.split())
+    assert "warning: width=120mm: sheet.width_left: the left edge self-intersects" in text
+    assert "(lengths and s in model units: 1 model unit = " in text
+    assert "1 of the points checked have a sheet that cannot exist" in text
+    assert "width=80mm:" not in text and not (tmp_path / "new").exists()
+    res = sweep(path, "--grid", "sheet.width=80mm", "--dry-run", "--out", tmp_path / "new")
+    assert "1 point (sheet.width (1)), all specs valid" in res.stdout

@@ -24,7 +24,7 @@ Nothing here prints: :mod:`foldopt.cli_sweep` shows progress from the
 
 from foldopt.sweep.axes import MAX_POINTS, Axis, SweepError, make_axis, parse_grid
 from foldopt.sweep.executors import default_jobs
-from foldopt.sweep.folder import LOCK_FILE, finished_result
+from foldopt.sweep.folder import LOCK_FILE, check_folder, finished_result
 from foldopt.sweep.plan import SWEEP_KEYS, Point, SweepPlan, plan_sweep, read_sweep_spec
 from foldopt.sweep.records import (
     DONE,
@@ -79,6 +79,7 @@ __all__ = [
     "SweepInterrupted",
     "SweepPlan",
     "SweepReport",
+    "check_folder",
     "default_jobs",
     "finished_result",
     "is_sweep_file",

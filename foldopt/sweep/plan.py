@@ -315,7 +315,7 @@ def _axes(section: Mapping, grids: Sequence[str], zipped: bool) -> tuple[Axis, .
     return axes
 
 
-def _checked_points(plan: SweepPlan) -> Iterator[int]:
+def checked_points(plan: SweepPlan) -> Iterator[int]:
     """The points checked before the sweep runs (see the module docstring)."""
     if plan.size <= FULL_CHECK_POINTS or plan.zipped:
         yield from range(plan.size)  # zip: the points are the "cross" already
@@ -373,6 +373,6 @@ def plan_sweep(
                      base_yaml=base_spec.to_yaml(), options=options, source=str(path),
                      grid_points=_grid_points(base_spec, axes),
                      base_dir=str(path.parent.resolve()))
-    for k in _checked_points(plan):
+    for k in checked_points(plan):
         plan.spec(k)
     return plan
