@@ -104,9 +104,16 @@ def _ruling_energy_unit(results: Sequence[Result]) -> tuple[float, str]:
 
 
 def _energy(value: float, result: Result) -> str:
-    from foldopt.units import format_energy
+    """An energy of ``result`` as its figures print it: nondimensional, or in the unit
+    (J, mJ, ...) the summary prints it in, that of the larger of the result's and the
+    planar-uniform total, so that one figure's energies, and the summary's, share it."""
+    from foldopt.units import energy_unit
 
-    return format_energy(value) if length_unit(result) else f"{value:.4g}"
+    if not length_unit(result):
+        return f"{value:.4g}"
+    factor, name = energy_unit(max(abs(result.energy.total),
+                                   abs(result.baseline_energy.total)))
+    return f"{value / factor:.4g} {name}"
 FORMATS = ("png", "svg", "pdf")
 FIGURES = ("fields", "rulings", "folded", "regression", "deviation", "summary")
 COMPARE_FIGURES = ("fields", "regression", "deviation")

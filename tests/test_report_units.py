@@ -284,3 +284,21 @@ def test_nondimensional_page_names_no_unit(tmp_path):
         assert _title(layout["yaxis5"]) == "ruling energy e_R"
         s = _data(html)["links"][0]["s"]
         assert s[-1] == pytest.approx(result.solution.fields.s[-1], rel=1e-5)
+
+
+def test_a_figure_prints_its_energies_in_the_summary_s_unit(pp_page):
+    """The summary figure's title and the summary print one energy unit, that of the
+    larger of the fold's and the planar-uniform total (the title read "922 µJ" beside the
+    summary's "0.922 mJ")."""
+    from foldopt import plots
+    from foldopt.units import energy_unit
+
+    h5, _ = pp_page
+    result = in_physical_units(read_result(h5))
+    factor, name = energy_unit(max(result.energy.total, result.baseline_energy.total))
+    text = plots._energy_text(result)
+    assert text.startswith(f"E = {result.energy.total / factor:.4g} {name} (bending L ")
+    assert f"crease {result.energy.crease / factor:.4g} {name})" in text
+    assert text.count(f" {name}") == 5  # E, L, R, crease, planar-uniform: one unit
+    info = runner.invoke(app, ["info", str(h5)], env={"COLUMNS": "200"}).output
+    assert f"solution ({name})" in info
