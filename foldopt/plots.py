@@ -766,6 +766,21 @@ def _clip_v0(v0: np.ndarray, clip: float) -> tuple[np.ndarray, bool]:
     return v, bool(np.any(np.abs(v0) > clip))
 
 
+def _through_infinity(s: np.ndarray, v0: np.ndarray, lin: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``(s, v0)`` with a gap (NaN) where ``v0`` passes through infinity (the rulings
+    turn parallel there and the edge of regression goes round by infinity: the sign
+    changes between two values beyond the linear range ``lin``), so that the line is not
+    drawn straight across the figure from +big to -big."""
+    v0 = np.asarray(v0, dtype=float)
+    jump = np.flatnonzero((np.sign(v0[1:]) * np.sign(v0[:-1]) < 0)
+                          & (np.minimum(np.abs(v0[1:]), np.abs(v0[:-1])) > lin))
+    if not jump.size:
+        return s, v0
+    return (np.insert(np.asarray(s, dtype=float), jump + 1, np.nan),
+            np.insert(v0, jump + 1, np.nan))
+
+
 def _plain(value: float, _pos=None) -> str:
     return f"{value:.0e}" if abs(value) >= 1e5 else f"{value:.6g}"
 
@@ -811,8 +826,8 @@ def regression_figure(result: Result) -> Figure:
             side = config.side(name)
             v0, c = _clip_v0(np.where(folded, side.v0, 0.0), clip)
             clipped |= c
-            ax_v0.plot(f.s, np.where(folded, v0, np.nan), color=SIDE_COLORS[name],
-                       linewidth=1.6)
+            ax_v0.plot(*_through_infinity(f.s, np.where(folded, v0, np.nan), lin),
+                       color=SIDE_COLORS[name], linewidth=1.6)
             ax_v0.plot(
                 f.s,
                 np.where(folded, side.sigma * side.v_exit, np.nan),
@@ -898,7 +913,8 @@ def regression_compare_figure(results: Sequence[Result],
                 v0, c = _clip_v0(np.where(config.folded, side.v0, 0.0), clip)
                 clipped[name] |= c
                 v0 = np.where(config.folded, v0, np.nan)
-                axes[0, col].plot(s, v0, label=label, **{"color": color, **style})
+                axes[0, col].plot(*_through_infinity(s, v0, lin), label=label,
+                                  **{"color": color, **style})
                 axes[1, col].plot(s, side.ruling_energy / e_factor, label=label,
                                   **{"color": color, **style})
     for col, name in enumerate(SIDES):

@@ -609,3 +609,17 @@ def test_pattern_overlay_labels_and_titles(small_pleat_h5):
     assert "crease 0" in plots.regression_compare_figure(rs).get_suptitle()
     single = make_quarter_circle_result()
     assert "crease 0" not in plots.fields_figure(single).get_suptitle()
+
+
+def test_v0_is_not_drawn_across_the_figure_where_it_passes_through_infinity():
+    """Where the rulings turn parallel, v0 = 1 / (1/v0) goes from +big to -big: a gap
+    there, not a vertical line; a v0 passing through 0 (small both sides) is drawn."""
+    s = np.linspace(0.0, 1.0, 11)
+    through_infinity = 1.0 / (s - 0.55)  # +-20 about s = 0.55
+    gap_s, gap_v = plots._through_infinity(s, through_infinity, lin=1.0)
+    assert np.isnan(gap_v).sum() == 1 and np.isnan(gap_s[6])
+    np.testing.assert_array_equal(gap_v[~np.isnan(gap_v)], through_infinity)
+    through_zero = s - 0.55
+    same_s, same_v = plots._through_infinity(s, through_zero, lin=1.0)
+    assert same_v is through_zero or np.array_equal(same_v, through_zero)
+    assert not np.isnan(same_s).any()
