@@ -96,6 +96,14 @@ def _lines_of(data: SweepData, arr: np.ndarray, k: int) -> list[tuple[str, np.nd
     return out
 
 
+def _spans_decades(x: np.ndarray, ratio: float = 30.0) -> bool:
+    """Whether an axis's values, all positive, span ``ratio`` or more (a log axis reads
+    them; a linear one crowds the small ones)."""
+    x = np.asarray(x, dtype=float)
+    return bool(x.size >= 3 and np.all(np.isfinite(x)) and np.all(x > 0)
+                and x.max() / x.min() >= ratio)
+
+
 def axis_figure(data: SweepData, k: int) -> Figure:
     """Energy, reduction and fold-angle range against axis ``k``."""
     key = data.axes[k][0]
@@ -110,9 +118,10 @@ def axis_figure(data: SweepData, k: int) -> Figure:
             for (label, y), (_, flat) in zip(lines, flats, strict=True):
                 ax.plot(x, y, "o-", ms=3, label=label or None)
                 if flat.any():
-                    ax.plot(x[flat], y[flat], "o", ms=7, mfc="none", mec="0.3",
-                            label="relaxes flat" if not flagged else None)
+                    ax.plot(x[flat], y[flat], "o", ms=7, mfc="none", mec="0.3")
                     flagged = True
+            if flagged:  # one legend entry, after the lines (not between two of them)
+                ax.plot([], [], "o", ms=7, mfc="none", mec="0.3", label="relaxes flat")
             if name == "energy/total" and len(lines) == 1:
                 base = _lines(data, "baseline/total", k)[0][1]
                 ax.plot(x, base, "--", color="0.5", label="planar-uniform")
@@ -124,7 +133,12 @@ def axis_figure(data: SweepData, k: int) -> Figure:
                 ax.plot(x, np.nanmedian(ys, 0), "o-", ms=3, label="median")
         ax.set_xlabel(data.axis_label(k))
         ax.set_title(_title(data, name, title), fontsize=10)
-        if ticks is not None:
+        if ticks is None and _spans_decades(x):  # K = 1, 5, 10, 50, 100: on a log axis,
+            ax.set_xscale("log")  # where 1 and 5 would share one tick's room
+            if len(x) <= 12:
+                ax.set_xticks(x, [f"{v:g}" for v in x])
+                ax.minorticks_off()
+        elif ticks is not None:
             ax.set_xticks(x, ticks)
         elif np.all(np.isfinite(x)) and np.allclose(x, np.round(x)):  # an integer axis
             if len(x) <= 12:

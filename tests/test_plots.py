@@ -623,3 +623,34 @@ def test_v0_is_not_drawn_across_the_figure_where_it_passes_through_infinity():
     same_s, same_v = plots._through_infinity(s, through_zero, lin=1.0)
     assert same_v is through_zero or np.array_equal(same_v, through_zero)
     assert not np.isnan(same_s).any()
+
+
+def test_sweep_axis_over_decades_is_logarithmic_and_flat_is_last_in_the_legend():
+    """K = 1, 5, 10, 50, 100 on a linear axis put 1 and 5 into one tick's room: a log
+    axis, ticks at the values; the "relaxes flat" entry follows the lines (it sat
+    between the first and the second)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from foldopt.plots_sweep import axis_figure
+    from foldopt.sweep import SweepData
+
+    K = np.array([1.0, 5.0, 10.0, 50.0, 100.0])
+    shape = (5, 2)
+    outcome = np.full(shape, "folded", dtype=object)
+    outcome[0] = "flat"
+    arrays = {"energy/total": np.ones(shape), "baseline/total": np.ones(shape),
+              "reduction": np.ones(shape), "gamma_range": np.ones(shape),
+              "status": np.ones(shape, int), "outcome": outcome}
+    axes = (("material.K", K, tuple(f"{k:g}" for k in K)),
+            ("sheet.width", np.array([0.4, 0.6]), ("0.4", "0.6")))
+    fig = axis_figure(SweepData("qc", False, axes, arrays, None, None, None), 0)
+    FigureCanvasAgg(fig).draw()
+    for ax in fig.axes:
+        assert ax.get_xscale() == "log"
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["1", "5", "10", "50", "100"]
+    assert fig.axes[0].get_legend_handles_labels()[1] == ["width=0.4", "width=0.6",
+                                                          "relaxes flat"]
+    narrow = (("sheet.width", np.array([0.2, 0.4, 0.6]), ("0.2", "0.4", "0.6")),)
+    small = {k: v[:3, 0] for k, v in arrays.items()}
+    assert axis_figure(SweepData("qc", False, narrow, small, None, None, None),
+                       0).axes[0].get_xscale() == "linear"
