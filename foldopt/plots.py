@@ -793,6 +793,8 @@ def _style_v0_axis(ax, lin: float, clip: float, clipped: bool, unit: str | None 
     lo, hi = float(values.min()), float(values.max())
     decades = [lin] + [10.0**k for k in range(math.ceil(math.log10(lin) + 1e-9) + 1, 19)]
     ticks = [0.0] + [t for d in decades for t in (d, -d) if lo <= t <= hi]
+    if len(ticks) < 4:  # all within the linear range (0 and -1 only): its halves too
+        ticks += [t for t in (0.5 * lin, -0.5 * lin) if lo <= t <= hi]
     ax.set_yticks(sorted(ticks))
     ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_plain))
     ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
