@@ -327,6 +327,8 @@ class SolveProgress:
         self.what = what
         self.iterations = 0
         self.energy = math.nan
+        #: the last degree whose solve ended (None: none yet)
+        self.degree: int | None = None
 
     def __call__(self, iteration: int, energy: float) -> None:
         self.iterations += 1  # the optimizer's own count starts again with each solve
@@ -336,7 +338,8 @@ class SolveProgress:
     def text(self) -> str:
         energy = (f"energy {self.energy:.8g}" if math.isfinite(self.energy)
                   else "this iterate outside the constraints")
-        return f"{self.what}: {self.iterations} iterations, {energy}"
+        done = "" if self.degree is None else f" (degree {self.degree} done)"
+        return f"{self.what}: {self.iterations} iterations, {energy}{done}"
 
 
 def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as_json: bool,
@@ -369,10 +372,23 @@ def _solve(spec_path: Path, output: Path | None, overrides: list[str] | None, as
         if status is not None:
             status.update(counter.text)
 
+    # into a log (no terminal for the progress line): a line as each degree ends, where
+    # there are several (a solve of minutes says what it is doing)
+    several = spec.basis.auto or check_degree
+    logged = not quiet and not as_json and not err.is_terminal and several
+
+    def degree_done(degree: int, solution) -> None:
+        counter.degree = degree
+        if logged:
+            err.print(f"{spec.name}: degree {degree} solved, E = "
+                      f"{solution.evaluation.total:.8g} ({solution.iterations} iterations, "
+                      f"{solution.seconds:.2f} s)", markup=False, soft_wrap=True)
+
     try:
         if status is not None:
             status.start()
-        result = run(spec, callback=progress, check_degree=check_degree)
+        result = run(spec, callback=progress, check_degree=check_degree,
+                     on_degree=degree_done)
     except (SheetError, InfeasibleStartError) as exc:  # its numbers are the model's
         raise fail(f"{spec_path}: {exc}{model_units_note(spec)}") from None
     finally:

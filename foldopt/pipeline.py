@@ -560,7 +560,13 @@ class _Solver:
         return solve_on(model, tau_start, gamma_start), model
 
 
-def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool
+#: Called as ``on_degree(degree, solution)`` when a degree's solve ends (the degrees of
+#: ``basis.degree: auto`` or ``--check-degree``): a long solve's progress.
+DegreeCallback = Callable[[int, Solution], None]
+
+
+def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool,
+                   on_degree: DegreeCallback | None = None
                    ) -> tuple[_Solved, DegreeStudy | None]:
     """Solve at the degrees :func:`foldopt.convergence.degree_sequence` gives, each from
     the last, until two agree (``auto``); the solve reported and the study."""
@@ -587,6 +593,8 @@ def _solve_degrees(spec: Spec, sheet: Sheet, callback, warm, check_degree: bool
                 continue  # too few coefficients for the inflections: the next degree
             raise
         solved.append(_Solved(sol, model, _comparable(model, sol, degree, grid)))
+        if on_degree is not None:
+            on_degree(degree, sol)
         if len(solved) >= 2 and (b.auto and agree(solved[-2].comparable,
                                                  solved[-1].comparable, tolerance=s.tolerance,
                                                  angle_tolerance=s.angle_tolerance)):
@@ -635,7 +643,8 @@ class SolvedSpec:
 
 def solve_spec(spec: Spec, *, callback: Callable[[int, float], None] | None = None,
                warm: Mapping[str, Sequence[float]] | None = None,
-               check_degree: bool = False) -> SolvedSpec:
+               check_degree: bool = False,
+               on_degree: DegreeCallback | None = None) -> SolvedSpec:
     """The solve of :func:`run` (every degree, continuation, time limit) without the
     result: what a compact sweep evaluates itself (``foldopt.sweep.compact``).
 
@@ -645,20 +654,22 @@ def solve_spec(spec: Spec, *, callback: Callable[[int, float], None] | None = No
         As :func:`run`.
     """
     sheet = build_sheet(spec)
-    reported, study = _solve_degrees(spec, sheet, callback, warm, check_degree)
+    reported, study = _solve_degrees(spec, sheet, callback, warm, check_degree, on_degree)
     return SolvedSpec(reported.solution, reported.model, study, sheet.closed)
 
 
 def run(spec: Spec, *, callback: Callable[[int, float], None] | None = None,
         warm: Mapping[str, Sequence[float]] | None = None,
-        check_degree: bool = False) -> Result:
+        check_degree: bool = False, on_degree: DegreeCallback | None = None) -> Result:
     """Solve ``spec``: its fold in the spec's mode, and the planar-uniform baseline.
 
     ``warm`` (optional) replaces the spec's start fields by a neighbour's
     solution (see :func:`start_coefficients`); the baseline stays the spec's own.
     With ``basis.degree: auto`` the degree is raised until the answer converges;
     ``check_degree`` estimates the truncation error of a fixed degree
-    (:mod:`foldopt.convergence`).
+    (:mod:`foldopt.convergence`). ``callback`` is the optimizer's, after each iteration
+    (:func:`foldopt.optimize.solve`); ``on_degree(degree, solution)`` is called as each
+    degree's solve ends.
 
     Raises
     ------
@@ -667,7 +678,7 @@ def run(spec: Spec, *, callback: Callable[[int, float], None] | None = None,
     InfeasibleStartError
         The starting fold violates the constraints.
     """
-    return result_of(spec, solve_spec(spec, callback=callback, warm=warm,
+    return result_of(spec, solve_spec(spec, callback=callback, warm=warm, on_degree=on_degree,
                                       check_degree=check_degree))
 
 

@@ -369,3 +369,25 @@ def test_a_sheet_error_of_a_spec_with_units_says_its_numbers_are_model_units(tmp
     text = " ".join(result.stderr.split())
     assert "width 2 reaches past the local radius of curvature 1" in text
     assert text.endswith("(lengths and s in model units: 1 model unit = 100 mm)")
+
+
+def test_a_solve_into_a_log_says_each_degree_as_it_ends(tmp_path):
+    """No terminal, so no progress line: a solve over several degrees (auto) writes a
+    line to stderr as each degree ends (a solve of minutes said nothing until the end);
+    --quiet and a fixed degree do not."""
+    path = tmp_path / "auto.yaml"
+    path.write_text("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.5}\n"
+                    "material: {K: 20, gamma0: pi/2}\nbasis: {degree: auto, nodes: 16}\n"
+                    "solver: {grid_points: 41}\n")
+    result = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "a.h5")])
+    assert result.exit_code == 0, result.output
+    lines = result.stderr.splitlines()
+    assert lines and all(x.startswith("auto: degree ") and " solved, E = " in x
+                         for x in lines), result.stderr
+    degrees = [int(x.split()[2]) for x in lines]
+    assert degrees == [4, 8, 16, 32, 64][:len(degrees)] and len(degrees) >= 2
+    quiet = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "b.h5"), "--quiet"])
+    assert quiet.exit_code == 0 and quiet.stderr == ""
+    fixed = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "c.h5"),
+                                "--set", "basis.degree=3"])
+    assert fixed.exit_code == 0 and fixed.stderr == ""
