@@ -297,7 +297,9 @@ def solve(
         "--set", metavar="KEY=VALUE",
         help="Override a spec key by dotted path, value as YAML (repeatable).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON summary only.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+    quiet: Annotated[bool, typer.Option(
+        "--quiet", "-q", help="No progress (the line on a terminal, the degrees' lines in "
+        "a log); the summary is printed still (--json: the JSON summary only).")] = False,
     check_degree: Annotated[bool, typer.Option(
         "--check-degree", help="With a fixed basis.degree, also solve the next degree and "
         "report how far the answer is from converged in degree.")] = False,
