@@ -359,12 +359,18 @@ def test_the_largest_torsion_names_every_place_that_ties():
     assert _largest_at(loop, 1 + np.cos(2 * loop), closed=True) == [0.0, loop[50]]
 
 
+def _solve_text(tmp_path, name: str, text: str, *args: str):
+    """``foldopt solve`` of the spec ``text`` (written to ``name``.yaml) into ``tmp_path``."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    return runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / f"{name}.h5"),
+                               "--force", *args])
+
+
 def test_a_sheet_error_of_a_spec_with_units_says_its_numbers_are_model_units(tmp_path):
-    path = tmp_path / "pp.yaml"
-    path.write_text("units: {length: mm, scale: 100 mm}\n"
-                    "crease: {kappa_g: 1/100, s: [0, 50*pi]}\nsheet: {width: 200}\n"
-                    "material: {name: polypropylene-0.25mm, gamma0: 90 deg}\n")
-    result = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "a.h5")])
+    result = _solve_text(tmp_path, "pp", "units: {length: mm, scale: 100 mm}\n"
+                         "crease: {kappa_g: 1/100, s: [0, 50*pi]}\nsheet: {width: 200}\n"
+                         "material: {name: polypropylene-0.25mm, gamma0: 90 deg}\n")
     assert result.exit_code == 2, result.output
     text = " ".join(result.stderr.split())
     assert "width 2 reaches past the local radius of curvature 1" in text
@@ -375,19 +381,17 @@ def test_a_solve_into_a_log_says_each_degree_as_it_ends(tmp_path):
     """No terminal, so no progress line: a solve over several degrees (auto) writes a
     line to stderr as each degree ends (a solve of minutes said nothing until the end);
     --quiet and a fixed degree do not."""
-    path = tmp_path / "auto.yaml"
-    path.write_text("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.5}\n"
-                    "material: {K: 20, gamma0: pi/2}\nbasis: {degree: auto, nodes: 16}\n"
-                    "solver: {grid_points: 41}\n")
-    result = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "a.h5")])
+    text = ("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.5}\n"
+            "material: {K: 20, gamma0: pi/2}\nbasis: {degree: auto, nodes: 16}\n"
+            "solver: {grid_points: 41}\n")
+    result = _solve_text(tmp_path, "auto", text)
     assert result.exit_code == 0, result.output
     lines = result.stderr.splitlines()
     assert lines and all(x.startswith("auto: degree ") and " solved, E = " in x
                          for x in lines), result.stderr
     degrees = [int(x.split()[2]) for x in lines]
     assert degrees == [4, 8, 16, 32, 64][:len(degrees)] and len(degrees) >= 2
-    quiet = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "b.h5"), "--quiet"])
+    quiet = _solve_text(tmp_path, "auto", text, "--quiet")
     assert quiet.exit_code == 0 and quiet.stderr == ""
-    fixed = runner.invoke(app, ["solve", str(path), "-o", str(tmp_path / "c.h5"),
-                                "--set", "basis.degree=3"])
+    fixed = _solve_text(tmp_path, "auto", text, "--set", "basis.degree=3")
     assert fixed.exit_code == 0 and fixed.stderr == ""
