@@ -801,6 +801,10 @@ def test_outcome_and_shape_per_point(spec_file, tmp_path):
     summary = json.loads(runner.invoke(app, ["info", str(tmp_path / "full" / "sweep.h5"),
                                              "--json"]).stdout)
     assert (summary["done"], summary["flat"]) == (2, 1)
+    page = tmp_path / "page.html"  # and the page's table of points
+    assert runner.invoke(app, ["report", str(tmp_path / "full" / "sweep.h5"), "-o",
+                               str(page)]).exit_code == 0
+    assert page.read_text(encoding="utf-8").count("done (relaxes flat)") == 1
     names = ("gamma_min", "gamma_mean", "gamma_max", "tau_max_abs", "tau_max_abs_s")
     assert [r["outcome"] for r in rows["full"]] == ["flat", "folded"]
     for r in rows["full"]:

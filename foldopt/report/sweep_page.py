@@ -333,6 +333,9 @@ def points_table(data, views: list[PointView], out: Path) -> str:
     flat = {name: _map_values(data, name).reshape(-1) if name == "energy/total" else
             np.asarray(data.arrays[name], dtype=float).reshape(-1)
             for name in ("energy/total", "reduction", "gamma_min", "gamma_max", "upsilon_min")}
+    outcome = data.arrays.get("outcome")  # 2.0 on
+    flat_k = (np.zeros(len(views), dtype=bool) if outcome is None
+              else np.asarray(outcome).astype(str).reshape(-1) == "flat")
     head = "".join(f"<th>{esc(k)}</th>" for k in keys) + (
         f"<th>status</th><th class='num'>{esc(_energy_word(data, 'E total'))}</th>"
         "<th class='num'>reduction</th>"
@@ -347,7 +350,7 @@ def points_table(data, views: list[PointView], out: Path) -> str:
                 if v.file is not None and v.file.is_file() else "")
         rows.append(
             f"<tr{cls}>{cells}<td><a href='#points' onclick='foldoptShowPoint({k})'>"
-            f"{esc(v.status)}</a></td>"
+            f"{esc(v.status + (' (relaxes flat)' if flat_k[k] else ''))}</a></td>"
             f"<td class='num'>{_num(flat['energy/total'][k])}</td>"
             f"<td class='num'>{_num(100 * flat['reduction'][k], '{:.2f} %')}</td>"
             f"<td class='num'>{_num(math.degrees(flat['gamma_min'][k]), '{:.2f}')}</td>"
