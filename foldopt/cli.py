@@ -220,15 +220,16 @@ def _per_crease_text(result) -> str:
     return f"{values('K', result.K, 'g')}  {values('gamma0', result.gamma0, '.6g')}"
 
 
-def _auto_degree(result) -> bool:
-    """Whether the result's spec let foldopt choose the degree (``basis.degree: auto``)."""
+def _auto_basis(result) -> dict | None:
+    """The result's spec's ``basis`` section where it let foldopt choose the degree
+    (``basis.degree: auto``), else None."""
     import yaml
 
     try:
         basis = (yaml.safe_load(result.spec_yaml) or {}).get("basis")
     except (yaml.YAMLError, AttributeError):  # not a mapping: a file from elsewhere
-        return False
-    return isinstance(basis, dict) and basis.get("degree") == "auto"
+        return None
+    return basis if isinstance(basis, dict) and basis.get("degree") == "auto" else None
 
 
 def print_summary(result, output: str, console: Console = out) -> None:
@@ -264,12 +265,14 @@ def print_summary(result, output: str, console: Console = out) -> None:
                      "by crease") if several else ("", ""))
     if result.degree is not None:
         console.print(f"basis: {first}{escape(result.degree.describe())}{later}")
-    elif _auto_degree(result):  # auto, and one degree solved: say why it was not raised
+    elif (basis := _auto_basis(result)) is not None:  # auto, one degree solved: why
         from foldopt.conventions import FLAT
 
+        top = basis.get("max_degree")
         why = ("the sheet relaxes flat, at any degree" if result.status == FLAT else
                "the solve did not converge at it" if not result.converged else
-               "the time limit came first")
+               "it is basis.max_degree" if isinstance(top, int)
+               and result.basis_degree >= top else "the time limit came first")
         console.print(f"basis: {first}degree {result.basis_degree} (auto, not raised: "
                       f"{why}){later}")
     else:

@@ -52,6 +52,7 @@ from foldopt.result import (
     SideResult,
     in_physical_units,
     length_unit,
+    pattern_creases,
     valley_along,
 )
 from foldopt.units import FOLD_UNITS, LENGTH_UNITS
@@ -709,7 +710,7 @@ def write_pattern_svg(
     title.text = f"foldopt crease pattern: {result.name} (lengths in mm, {scale})"
     # mountain or valley seen from +z, the side drawn (as the FOLD file and the patterns
     # of several creases): coloured so
-    mv = "V" if float(np.mean(valley_along(config))) >= 0.5 else "M"
+    mv = pattern_creases(result)[0].assignment
     desc = ET.SubElement(svg, f"{{{SVG_NS}}}desc")
     desc.text = (f"Units: millimetres; one user unit of the viewBox is 1 mm ({scale}). "
                  f"Layers: outline (cut), crease (a {MV_WORDS[mv]} seen from this side: "

@@ -34,6 +34,7 @@ from foldopt.conventions import EXIT_EDGE
 from foldopt.export import (
     INKSCAPE_NS,
     MV_COLORS,
+    MV_WORDS,  # noqa: F401 (here too, where the patterns' figures took it from)
     SVG_NS,
     Mesh,
     _area,

@@ -54,8 +54,7 @@ def _shown(data: SweepData, name: str) -> np.ndarray:
 
 def _title(data: SweepData, name: str, title: str) -> str:
     """A panel's title, with the energies' unit where the spec has one."""
-    unit = data.energy_unit() if name == "energy/total" else None
-    return title if unit is None else f"{title} ({unit[1]})"
+    return data.energy_label(title) if name == "energy/total" else title
 
 
 def _flat(data: SweepData) -> np.ndarray:

@@ -545,14 +545,21 @@ class Result:
                 "close, and is a reference only")
 
     @property
+    def baseline_ratio(self) -> float | None:
+        """For a closed crease (whose planar-uniform fold does not close, so that the
+        folded crease's energy is mostly above it): how many times the planar-uniform
+        energy the solution's is; None for an open crease (or a baseline energy of 0),
+        which compares by :attr:`reduction`."""
+        base = self.baseline_energy.total
+        return float(self.energy.total / base) if self.closed and base > 0 else None
+
+    @property
     def against_baseline(self) -> str:
         """The solution's energy against the planar-uniform fold's, as the summary and the
-        report page print it: the reduction in percent; for a closed crease (whose
-        planar-uniform fold does not close, so that the folded crease's energy is
-        mostly above it) how many times the planar-uniform energy it is."""
-        base = self.baseline_energy.total
-        if self.closed and base > 0:
-            return f"{self.energy.total / base:.3g} times the planar-uniform energy"
+        report page print it: the reduction in percent, or :attr:`baseline_ratio`."""
+        ratio = self.baseline_ratio
+        if ratio is not None:
+            return f"{ratio:.3g} times the planar-uniform energy"
         return f"{100 * self.reduction:.2f} %"
 
     @property

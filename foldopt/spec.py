@@ -694,16 +694,7 @@ def _expression(value: Any, key: str, length: float | None = None,
         if not isinstance(value, str):
             raise SpecError(key, str(error)) from error
         if length is None:  # "0.8 mm" in a nondimensional spec: say why it is refused
-            try:
-                q = un.parse_quantity(value)
-            except un.UnitError:
-                raise SpecError(key, str(error)) from error
-            if q.unit is not None:
-                raise SpecError(key, f"{value!r} has a unit, but this spec has no units: "
-                                "section (its lengths are numbers in one model unit); add "
-                                "units: {length: mm} (docs/units.md), or give a number"
-                                ) from None
-            raise SpecError(key, str(error)) from error
+            raise _unit_without_units(value, key, error) from None
         try:
             un.parse_quantity(value)
         except un.NotAQuantity:
@@ -714,6 +705,35 @@ def _expression(value: Any, key: str, length: float | None = None,
         example = "80 mm" if power == 1 else "0.01 1/mm"
         number = _quantity(value, key, dims, bare=None, example=example) / length**power
         return compile_expression(repr(number), variables=("s",))
+
+
+def _unit_without_units(value: str, key: str, error: Exception) -> SpecError:
+    """The refusal of ``value`` (which failed as a number or an expression, ``error``)
+    in a spec without ``units:``: where it is a quantity with a unit, that it has one,
+    and for a length what to add; else ``error`` as it is."""
+    try:
+        q = un.parse_quantity(value)
+    except un.UnitError:
+        return SpecError(key, str(error))
+    if q.unit is None:
+        return SpecError(key, str(error))
+    length, force, angle = q.unit.dims
+    if length and not force and not angle:
+        return SpecError(key, f"{value!r} has a unit, but this spec has no units: section "
+                              "(its lengths are numbers in one model unit); add units: "
+                              "{length: mm} (docs/units.md), or give a number")
+    return SpecError(key, f"{value!r} has a unit that is not a length; in a spec without "
+                          "units: this is a number (docs/units.md)")
+
+
+def _plain_number(value: Any, key: str) -> float:
+    """:func:`_number` in a spec without units, where ``10 mm`` is refused saying why."""
+    try:
+        return _number(value, key)
+    except SpecError as error:
+        if not isinstance(value, str):
+            raise
+        raise _unit_without_units(value, key, error) from None
 
 
 def _length(value: Any, key: str, length: float) -> float:
@@ -878,8 +898,8 @@ def _parse_crease(section: Mapping, length: float | None = None,
             "crease.s", f"must be a list [s0, s1] of two numbers, got {_describe(bounds)}"
         )
     if length is None:
-        s0 = _number(bounds[0], "crease.s")
-        s1 = _number(bounds[1], "crease.s")
+        s0 = _plain_number(bounds[0], "crease.s")
+        s1 = _plain_number(bounds[1], "crease.s")
     else:
         s0, s1 = (_length(b, "crease.s", length) for b in bounds)
     if not s1 > s0:

@@ -357,6 +357,9 @@ def test_the_largest_torsion_names_every_place_that_ties():
     loop = np.linspace(0.0, 2 * np.pi, 101)  # a closed crease: the last point is the first
     assert _largest_at(loop, 1 + np.cos(loop), closed=True) == [0.0]  # not 0 and 2 pi
     assert _largest_at(loop, 1 + np.cos(2 * loop), closed=True) == [0.0, loop[50]]
+    # a stretch through s = 0 whose largest point is just before the seam: named there
+    late = 1 + np.cos(loop + 0.07)
+    assert _largest_at(loop, late, closed=True) == [float(loop[np.argmax(late[:-1])])]
 
 
 def _solve_text(tmp_path, name: str, text: str, *args: str):
@@ -395,3 +398,26 @@ def test_a_solve_into_a_log_says_each_degree_as_it_ends(tmp_path):
     assert quiet.exit_code == 0 and quiet.stderr == ""
     fixed = _solve_text(tmp_path, "auto", text, "--set", "basis.degree=3")
     assert fixed.exit_code == 0 and fixed.stderr == ""
+
+
+def test_the_optimizer_line_of_a_study_without_seconds(real_small_result):
+    """A study read from a result 2.1 file has no seconds: no "every degree" clause."""
+    import dataclasses
+    import io
+
+    from rich.console import Console
+
+    from foldopt.cli import print_summary
+    from foldopt.convergence import DegreeStudy
+
+    study = DegreeStudy(auto=True, degree=8, compared_with=16, degrees=(4, 8, 16),
+                        energies=(1.0, 0.99, 0.99), energy_error=0.0,
+                        energy_error_relative=0.0, gamma_error=0.0, beta_error=0.0,
+                        converged=True, tolerance=1e-3, angle_tolerance=0.01)
+    for seconds, clause in (((), False), ((0.1, 0.2, 0.4), True)):
+        out = io.StringIO()
+        print_summary(dataclasses.replace(real_small_result,
+                                          degree=dataclasses.replace(study, seconds=seconds)),
+                      "x.h5", Console(file=out, width=400))
+        line = next(x for x in out.getvalue().splitlines() if x.startswith("optimizer:"))
+        assert ("every degree solved, 4, 8, 16: 0.70 s)" in line) == clause, line

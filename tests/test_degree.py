@@ -134,9 +134,12 @@ def test_the_study_keeps_every_degree_s_time_and_the_summary_sums_them(tmp_path)
     from foldopt.cli import print_summary
     from foldopt.store import read_result, write_result
 
-    result = run(parse_spec(quarter(0.5, solver__grid_points=41)))
+    ended = []
+    result = run(parse_spec(quarter(0.5, solver__grid_points=41)),
+                 on_degree=lambda degree, sol: ended.append((degree, sol.seconds)))
     study = result.degree
     assert study is not None and len(study.seconds) == len(study.degrees) >= 2
+    assert list(zip(study.degrees, study.seconds, strict=True)) == ended  # in order
     assert all(s > 0 for s in study.seconds)
     assert study.seconds[study.degrees.index(study.degree)] == result.optimizer.seconds
     back = read_result(write_result(result, tmp_path / "r.h5")).degree
@@ -160,3 +163,21 @@ def test_a_study_from_before_result_2_2_reads_without_seconds(tmp_path):
         del f["degree"].attrs["seconds"]
         f.attrs["format_version_minor"] = 1
     assert read_result(path).degree.seconds == ()
+
+
+def test_auto_at_its_largest_degree_from_the_start_says_so(tmp_path):
+    """Fixed fields of degree 8 with basis.max_degree 8: auto starts at its top and can
+    raise nothing; the summary says that, not "the time limit came first"."""
+    from typer.testing import CliRunner
+
+    from foldopt.cli import app
+
+    path = tmp_path / "top.yaml"
+    path.write_text("crease: {kappa_g: 1, s: [0, pi/2]}\nsheet: {width: 0.3}\n"
+                    "material: {K: 20, gamma0: pi/2}\n"
+                    "fold: {mode: fixed, gamma: [1.5, 0, 0, 0, 0, 0, 0, 0, 0.001]}\n"
+                    "basis: {degree: auto, max_degree: 8, nodes: 16}\n"
+                    "solver: {grid_points: 41}\n")
+    out = CliRunner().invoke(app, ["solve", str(path), "-o", str(tmp_path / "top.h5")])
+    assert out.exit_code == 0, out.output
+    assert "basis: degree 8 (auto, not raised: it is basis.max_degree)" in out.stdout

@@ -96,3 +96,31 @@ def test_the_summary_gives_the_fit_in_the_spec_unit(arcs):
     line = next(x for x in out.stdout.splitlines() if x.startswith("drawn crease:"))
     assert " mm / max " in line and line.count(" mm") >= 2
     assert "crease s in [0, 78.5398] mm" in out.stdout
+
+
+def test_noisy_points_with_a_smoothing_length_fit_as_in_the_model_s_units(tmp_path):
+    """Noisy points and a smoothing length in millimetres: the fit in the model's units
+    is the nondimensional spec's with the points and the smoothing over L (kappa_g, and
+    the residuals, which the summary prints back in millimetres)."""
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, ARC, 120)
+    points = np.column_stack([R * np.cos(t), R * np.sin(t)]) + rng.normal(0, 0.05, (120, 2))
+    np.savetxt(tmp_path / "noisy.csv", points, delimiter=",", header="x,y", comments="")
+    drawn = load_spec(_write(tmp_path / "mm.yaml", {
+        "units": {"length": "mm"},
+        "crease": {"curve": {"file": "noisy.csv", "smoothing": 25}},
+        "material": MATERIAL, **COMMON}))
+    L = drawn.units.system.length_scale
+    nd = load_spec(_write(tmp_path / "nd.yaml", {
+        "crease": {"curve": {"file": "noisy.csv", "unit": 1 / L, "smoothing": 25 / L}},
+        "material": {"K": 1.0, "gamma0": "pi/2"}, **COMMON}))
+    s = np.linspace(0.0, drawn.crease.s1, 9)
+    # the same fit, but for round-off steering it (the points times 1 / L, or over L)
+    np.testing.assert_allclose(drawn.crease.kappa_g(s), nd.crease.kappa_g(s), rtol=1e-6)
+    a, b = drawn.crease.curve.fitted.summary(), nd.crease.curve.fitted.summary()
+    for key in ("length", "smoothing", "residual_rms", "residual_max"):
+        assert a[key] == pytest.approx(b[key], rel=1e-6), key
+    assert a["residual_rms"] * L == pytest.approx(0.05, rel=0.5)  # about the noise, in mm
+    result = in_physical_units(run(drawn))
+    for key in ("length", "smoothing", "residual_rms", "residual_max"):
+        assert result.curve.fit[key] == pytest.approx(a[key] * L, rel=1e-12), key

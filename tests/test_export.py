@@ -347,6 +347,22 @@ def test_export_says_the_scale_of_a_nondimensional_pattern(tmp_path, figures_app
     assert res.exit_code == 0 and res.stderr == ""  # a mesh keeps the model's units
 
 
+def test_export_of_a_result_with_units_is_true_size_without_a_note(tmp_path, figures_app):
+    from foldopt.pipeline import run
+    from foldopt.spec import spec_from_yaml
+    from foldopt.store import write_result
+
+    h5 = write_result(run(spec_from_yaml(
+        "units: {length: mm}\ncrease: {kappa_g: 1/100, s: [0, 50*pi]}\nsheet: {width: 40}\n"
+        "material: {name: polypropylene-0.25mm, gamma0: 90 deg}\n"
+        "basis: {degree: 2, nodes: 16}\nsolver: {grid_points: 41}\n")), tmp_path / "pp.h5")
+    svg = tmp_path / "pp.svg"
+    res = CliRunner().invoke(figures_app, ["export", str(h5), "--pattern", str(svg)])
+    assert res.exit_code == 0 and res.stderr == "", res.output
+    width = float(ET.parse(svg).getroot().get("width").removesuffix("mm"))
+    assert 140 < width < 160  # 140 mm across the sheet, and the margins
+
+
 def test_export_command_errors(tmp_path, figures_app, synthetic_quarter_circle_h5):
     runner = CliRunner()
     res = runner.invoke(figures_app, ["export", str(synthetic_quarter_circle_h5)])

@@ -143,3 +143,15 @@ def test_progress_energy_is_nan_where_the_iterate_is_no_fold():
                 callback=lambda i, e: seen.append((i, e)))
     assert [i for i, _ in seen] == list(range(1, sol.iterations + 1))
     assert seen[-1][1] == pytest.approx(sol.evaluation.total, rel=1e-12)
+
+
+def test_the_callback_gets_the_energy_of_feasible_energy(monkeypatch):
+    """solve() hands its callback Problem.feasible_energy of each iterate (not the raw
+    energy, meaningless past an edge of regression)."""
+    model = EnergyModel(_quarter_circle(0.5), degree=2, nodes=16, K=3.0, gamma0=1.0)
+    tau, gamma = _start(2, np.pi / 2)
+    monkeypatch.setattr(Problem, "feasible_energy", lambda self, x: -123.0)
+    seen = []
+    sol = solve(model, mode="natural", tau_coeffs=tau, gamma_coeffs=gamma,
+                callback=lambda i, e: seen.append(e))
+    assert sol.iterations >= 1 and seen == [-123.0] * sol.iterations

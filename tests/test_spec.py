@@ -401,6 +401,7 @@ def test_override_invalid_value_is_validated():
         (["material.K=[1"], "material.K=[1", "material.K"),  # not YAML
         (["sheet.width=-1"], "sheet.width=-1", "sheet.width"),
         (["material={K: 1}"], "material={K: 1}", "material.gamma0"),  # a whole section
+        (["fold.tau=[0, x]"], "fold.tau=[0, x]", "fold.tau[1]"),  # an item of a list
     ],
 )
 def test_override_problems_name_the_override(items, blamed, key):
@@ -488,7 +489,8 @@ def test_override_values_are_yaml_1_2_numbers():
 
 
 @pytest.mark.parametrize(("item", "key"), [("sheet.width=0.8 mm", "sheet.width"),
-                                           ("crease.kappa_g=0.01 1/mm", "crease.kappa_g")])
+                                           ("crease.kappa_g=0.01 1/mm", "crease.kappa_g"),
+                                           ("crease.s=[0, 10 mm]", "crease.s")])
 def test_a_unit_in_a_spec_without_units_says_so(item, key):
     """``0.8 mm`` where the spec has no ``units:``: refused, saying why (it read as an
     expression's syntax error at column 5)."""
@@ -498,3 +500,15 @@ def test_a_unit_in_a_spec_without_units_says_so(item, key):
         info.value)
     with pytest.raises(SpecError, match="invalid syntax"):  # not a quantity: as before
         spec_from_yaml(FULL, ["sheet.width=0.8 s +"])
+    with pytest.raises(SpecError, match="has a unit that is not a length"):  # not a length
+        spec_from_yaml(FULL, ["sheet.width=2 GPa"])
+
+
+def test_a_problem_is_blamed_on_the_override_of_its_key_only():
+    from foldopt.spec import _same_entry
+
+    assert _same_entry("fold.tau[1]", "fold.tau") and _same_entry("crease.curve.file",
+                                                                   "crease.curve")
+    assert _same_entry("material.K", "material") and _same_entry("material.K", "material.K")
+    assert not _same_entry("sheet.width_left", "sheet.width")  # another key, same prefix
+    assert not _same_entry("material.K", "material.Kx") and not _same_entry("", "material")

@@ -712,8 +712,16 @@ def test_a_sweep_over_the_thickness_gives_its_energies_in_joules(tmp_path, compa
     np.testing.assert_allclose(data.energy("energy/total"),
                                data.arrays["energy/total"] * half_b / unit, rtol=1e-12)
     from foldopt.plots_sweep import axis_figure
+    from foldopt.report.sweep_page import _map_values
+    from foldopt.units import energy_unit
 
-    assert axis_figure(data, 0).axes[0].get_title() == f"total energy ({name})"
+    joules = data.arrays["energy/total"] * half_b
+    assert (unit, name) == energy_unit(float(joules.max()))
+    fig = axis_figure(data, 0)
+    assert fig.axes[0].get_title() == f"total energy ({name})"
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), joules / unit,
+                               rtol=1e-12)
+    np.testing.assert_allclose(_map_values(data, "energy/total"), joules / unit, rtol=1e-12)
 
 
 def test_a_nondimensional_sweep_has_no_joules(tmp_path):
@@ -1048,3 +1056,27 @@ def test_dry_run_checks_the_folder_and_the_sheets_as_the_run_does(tmp_path):
     assert "width=80mm:" not in text and not (tmp_path / "new").exists()
     res = sweep(path, "--grid", "sheet.width=80mm", "--dry-run", "--out", tmp_path / "new")
     assert "1 point (sheet.width (1)), all specs valid" in res.stdout
+
+
+def test_a_resumed_compact_sweep_has_the_joules_of_its_kept_points(tmp_path):
+    """A compact sweep's journal rows written before sweep 2.2 hold no energy scale; the
+    scale is the point's spec's (B / 2), so a resumed sweep has it for every point (the
+    kept ones were NaN, and left out of every figure in joules)."""
+    import sqlite3
+
+    path = tmp_path / "pp.yaml"
+    path.write_text(PHYSICAL)
+    out = tmp_path / "out"
+    args = ("--jobs", "1", "--compact", "--out", out)
+    assert sweep(path, "--grid", "material.thickness=0.2mm,0.4mm", *args).exit_code == 0
+    db = sqlite3.connect(out / "points.sqlite")
+    for key, blob in db.execute("SELECT key, numbers FROM points").fetchall():
+        db.execute("UPDATE points SET numbers = ? WHERE key = ?", (blob[:-8], key))
+    db.commit()
+    db.close()
+    res = sweep(path, "--grid", "material.thickness=0.2mm,0.3mm,0.4mm", *args)
+    assert res.exit_code == 0 and "2 kept from before" in res.output, res.output
+    data = sw.read_sweep(out / "sweep.h5")
+    t = np.array([0.2e-3, 0.3e-3, 0.4e-3])
+    np.testing.assert_allclose(data.arrays["energy_scale"],
+                               0.5 * 1.5e9 * t**3 / (12 * (1 - 0.42**2)), rtol=1e-12)

@@ -123,16 +123,15 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     chip = ('<span class="chip">converged</span>' if opt.success
             else '<span class="chip bad">NOT converged</span>')
     if result.degree is not None and not result.degree.converged:  # as the summary says
-        chip += (' <span class="chip warn" title="the fold may still change at a higher '
-                 'degree: raise basis.max_degree">not converged in degree</span>')
+        chip += (f' <span class="chip warn" title="{esc(result.degree.describe())}">'
+                 'not converged in degree</span>')
     rows = crease_rows(result)
     g_lo, g_hi = min(r["gamma_min"] for r in rows), max(r["gamma_max"] for r in rows)
     cards = [
         ("total energy", _energy_text(result.energy.total, units)),
         ("planar-uniform", _energy_text(result.baseline_energy.total, units)),
-        ("energy / planar-uniform" if result.closed else "reduction",
-         f"{result.energy.total / result.baseline_energy.total:.3g} ×"
-         if result.closed and result.baseline_energy.total > 0 else result.against_baseline),
+        ("energy / planar-uniform", f"{result.baseline_ratio:.3g} ×")
+        if result.baseline_ratio is not None else ("reduction", result.against_baseline),
         ("fold angle γ", f"{math.degrees(g_lo):.1f}° … {math.degrees(g_hi):.1f}°"),
         ("smallest Υ at the exits", f"{opt.constraint_margin:.4g}"),
     ]

@@ -62,17 +62,8 @@ def _leaves(keys: list[str]) -> list[str]:
 
 def _maps(data) -> tuple[tuple[str, str, str, str], ...]:
     """:data:`MAPS`, the energy's title with its unit where the sweep has one."""
-    unit = data.energy_unit()
-    if unit is None:
-        return MAPS
-    return tuple((n, f"{title} ({unit[1]})" if n == "energy/total" else title, f, s)
+    return tuple((n, data.energy_label(title) if n == "energy/total" else title, f, s)
                  for n, title, f, s in MAPS)
-
-
-def _energy_word(data, word: str) -> str:
-    """``word`` with the energies' unit where the sweep has one (``E total (mJ)``)."""
-    unit = data.energy_unit()
-    return word if unit is None else f"{word} ({unit[1]})"
 
 
 def _map_values(data, name: str) -> np.ndarray:
@@ -302,7 +293,7 @@ def point_info(view: PointView, out: Path, numbers: dict[str, float]) -> str:
     chip = {"done": "chip", "not converged": "chip warn", "failed": "chip bad"}.get(
         view.status, "chip warn")
     rows = [(numbers.get("energy word", "total energy"), _num(numbers["energy/total"])),
-            ("planar-uniform", _num(numbers["baseline/total"])),
+            (numbers.get("baseline word", "planar-uniform"), _num(numbers["baseline/total"])),
             ("reduction", _num(100 * numbers["reduction"], "{:.2f} %")),
             ("fold angle γ", _num(math.degrees(numbers["gamma_min"]), "{:.1f}°") + " … "
              + _num(math.degrees(numbers["gamma_max"]), "{:.1f}°")),
@@ -337,7 +328,7 @@ def points_table(data, views: list[PointView], out: Path) -> str:
     flat_k = (np.zeros(len(views), dtype=bool) if outcome is None
               else np.asarray(outcome).astype(str).reshape(-1) == "flat")
     head = "".join(f"<th>{esc(k)}</th>" for k in keys) + (
-        f"<th>status</th><th class='num'>{esc(_energy_word(data, 'E total'))}</th>"
+        f"<th>status</th><th class='num'>{esc(data.energy_label('E total'))}</th>"
         "<th class='num'>reduction</th>"
         "<th class='num'>γ min (°)</th><th class='num'>γ max (°)</th>"
         "<th class='num'>Υ min</th><th>file</th><th>message</th>")
@@ -399,8 +390,9 @@ def sweep_page(source: Path, out: Path) -> Callable[[str | None], str]:
             for name, a in data.arrays.items()
             if name in ("energy/total", "baseline/total", "reduction", "gamma_min",
                         "gamma_max", "upsilon_min")}
-    word = _energy_word(data, "total energy")
+    word = data.energy_label("total energy")
     points = [{"info": point_info(v, out, {"energy word": word,
+                                           "baseline word": data.energy_label("planar-uniform"),
                                            **{k: a[v.number] for k, a in flat.items()}}),
                "traces": point_traces(v.scene, ranges) if v.scene is not None else None,
                "scene": point_scene_layout(v.scene) if v.scene is not None else None,

@@ -355,6 +355,10 @@ class Records:
         """Point ``k`` finished with ``row`` (and has a result file if ``file``)."""
         self.status[k] = STATUS_CODES[DONE if row.converged else NOT_CONVERGED]
         self.numbers[k] = row.numbers()
+        if resumed and not math.isfinite(row.energy_scale):  # a journal row from before
+            spec = self.plan.points[k].spec  # 2.2: the scale is the spec's (NaN: none)
+            self.numbers[k, _COLUMN["energy_scale"]] = (
+                math.nan if spec.units is None else float(spec.units.system.energy_scale))
         self.numbers[k, _COLUMN["seconds"]] = seconds if math.isfinite(seconds) else math.nan
         self.counts[k] = (row.iterations, row.evaluations)
         self.start[k], self.message[k] = start, row.message

@@ -40,6 +40,7 @@ sweep). NaN where a point has no result.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -283,6 +284,10 @@ class SweepData:
         """Where the sweep's spec has units (``energy_scale``, format 2.2): the unit its
         energies read best in, as ``(joules, name)`` (``(1e-3, "mJ")``); else None (the
         energies are nondimensional: comparable only where ``B`` does not vary)."""
+        return self._energy_unit
+
+    @functools.cached_property
+    def _energy_unit(self) -> tuple[float, str] | None:
         from foldopt.units import energy_unit
 
         scale = self.arrays.get("energy_scale")
@@ -290,6 +295,11 @@ class SweepData:
             return None
         joules = np.abs(np.asarray(self.arrays["energy/total"], float) * scale)
         return energy_unit(float(np.nanmax(joules)) if np.isfinite(joules).any() else 1.0)
+
+    def energy_label(self, word: str) -> str:
+        """``word`` with the energies' unit where the sweep has one (``E total (mJ)``)."""
+        unit = self.energy_unit()
+        return word if unit is None else f"{word} ({unit[1]})"
 
     def energy(self, name: str) -> np.ndarray:
         """The energy array ``name`` (``energy/total``, ``baseline/total``, ...) in
