@@ -694,7 +694,10 @@ def _expression(value: Any, key: str, length: float | None = None,
         if not isinstance(value, str):
             raise SpecError(key, str(error)) from error
         if length is None:  # "0.8 mm" in a nondimensional spec: say why it is refused
-            raise _unit_without_units(value, key, error) from None
+            refusal = _unit_without_units(value, key)
+            if refusal is not None:
+                raise refusal from None
+            raise SpecError(key, str(error)) from error
         try:
             un.parse_quantity(value)
         except un.NotAQuantity:
@@ -707,16 +710,16 @@ def _expression(value: Any, key: str, length: float | None = None,
         return compile_expression(repr(number), variables=("s",))
 
 
-def _unit_without_units(value: str, key: str, error: Exception) -> SpecError:
-    """The refusal of ``value`` (which failed as a number or an expression, ``error``)
-    in a spec without ``units:``: where it is a quantity with a unit, that it has one,
-    and for a length what to add; else ``error`` as it is."""
+def _unit_without_units(value: str, key: str) -> SpecError | None:
+    """The refusal of ``value`` (which failed as a number or an expression) in a spec
+    without ``units:`` where it is a quantity with a unit: that it has one, and for a
+    length what to add; None where it is no quantity (the caller's error stands)."""
     try:
         q = un.parse_quantity(value)
     except un.UnitError:
-        return SpecError(key, str(error))
+        return None
     if q.unit is None:
-        return SpecError(key, str(error))
+        return None
     length, force, angle = q.unit.dims
     if length and not force and not angle:
         return SpecError(key, f"{value!r} has a unit, but this spec has no units: section "
@@ -730,10 +733,11 @@ def _plain_number(value: Any, key: str) -> float:
     """:func:`_number` in a spec without units, where ``10 mm`` is refused saying why."""
     try:
         return _number(value, key)
-    except SpecError as error:
-        if not isinstance(value, str):
+    except SpecError:
+        refusal = _unit_without_units(value, key) if isinstance(value, str) else None
+        if refusal is None:
             raise
-        raise _unit_without_units(value, key, error) from None
+        raise refusal from None
 
 
 def _length(value: Any, key: str, length: float) -> float:

@@ -502,6 +502,9 @@ def test_a_unit_in_a_spec_without_units_says_so(item, key):
         spec_from_yaml(FULL, ["sheet.width=0.8 s +"])
     with pytest.raises(SpecError, match="has a unit that is not a length"):  # not a length
         spec_from_yaml(FULL, ["sheet.width=2 GPa"])
+    with pytest.raises(SpecError) as plain:  # no unit: the number's own error, keyed once
+        spec_from_yaml(FULL, ["crease.s=[0, pi/2 +]"])
+    assert str(plain.value).count("crease.s:") == 1 and "invalid syntax" in str(plain.value)
 
 
 def test_a_problem_is_blamed_on_the_override_of_its_key_only():
