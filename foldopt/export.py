@@ -576,7 +576,7 @@ MV_WORDS = {"M": "mountain", "V": "valley"}
 _SVG_STYLE = {
     "outline": "fill:none;stroke:#000000;stroke-width:{w}",
     # twice the other lines: its colour (a valley's blue) is near the left rulings'
-    "crease": "fill:none;stroke:{c};stroke-width:{cw}",
+    "crease": "fill:none;stroke:{c};stroke-width:0.5",
     "rulings-left": "fill:none;stroke:#0072b2;stroke-width:{w};stroke-dasharray:{d}",
     "rulings-right": "fill:none;stroke:#e69f00;stroke-width:{w};stroke-dasharray:{d}",
     # a drawn crease's drawn points, over the fitted crease: thin, dotted, a reference
@@ -731,8 +731,7 @@ def write_pattern_svg(
                 "id": name,
                 f"{{{INKSCAPE_NS}}}groupmode": "layer",
                 f"{{{INKSCAPE_NS}}}label": name,
-                "style": _SVG_STYLE[name].format(w=stroke, d=dash, c=MV_COLORS[mv],
-                                                 cw=f"{0.5:g}"),
+                "style": _SVG_STYLE[name].format(w=stroke, d=dash, c=MV_COLORS[mv]),
             },
         )
 
