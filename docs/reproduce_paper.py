@@ -6,15 +6,17 @@
 
 Each case is solved as ``foldopt solve`` solves it (the same functions: the spec
 read with its ``--set`` overrides, solved, written), each solve in a fresh process
-forked from this one, two at a time (``--jobs``); the K / gamma0 study with
-``foldopt sweep``; the figures as ``foldopt plot`` draws them, one per process, side
-by side. A fresh process per solve keeps every solve what one ``foldopt solve``
+forked from this one, two at a time (``--jobs``); the two K / gamma0 studies with
+``foldopt sweep``, beside the solves; the figures as ``foldopt
+plot`` and ``foldopt plot-sweep`` draw them, one per process, side by side (the small
+copies for the docs are those figures scaled down). A fresh process per solve keeps
+every solve what one ``foldopt solve``
 computes (the kernel choice counts a process's evaluations, see foldopt/kernel.py).
 The claims of Badger et al. (2019) are then measured from the HDF5 files and
 printed as a markdown table (also written to ``runs/paper/comparison.md``),
 followed by the experiments that explain the differences (basis degree,
 nodes, optimizer tolerance, constraint margin, several starts).
-Finished results are reused; ``--force`` solves everything again.
+Finished results are reused; ``--force`` solves everything again (the sweeps too).
 
 Nothing under version control is touched unless ``--update-docs`` is given:
 then the small figures in ``docs/paper-figures/`` and the generated tables of
@@ -30,6 +32,7 @@ import hashlib
 import multiprocessing
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -56,6 +59,8 @@ STUDY = "sec42_K_gamma0_study"
 #: the converged column: every case again with the basis degree chosen by convergence
 AUTO = "basis.degree=auto"
 CONVERGED = OUT / "converged"
+#: the figures' resolution, and that of their small copies for the docs
+FULL_DPI, SMALL_DPI = 150, 60
 console = Console(stderr=True)
 
 
@@ -136,25 +141,60 @@ def solve(case: str, *overrides: str, output: Path | None = None, force: bool = 
     return path
 
 
-def _draw_one(task: tuple[Path, Path, int, tuple[str, ...]]) -> None:
+def _draw_one(task: tuple[str, Path, Path, int, str]) -> Path:
+    """One figure: of a result, as ``foldopt plot RESULT --figure NAME`` draws it, or of
+    a sweep (``NAME`` a file stem, ``sweep_K``), as ``foldopt plot-sweep`` draws it."""
+    from foldopt.figure_files import draw_all
     from foldopt.plots import plot_files
+    from foldopt.plots_sweep import sweep_jobs
+    from foldopt.sweep import read_sweep
 
-    result, out, dpi, figures = task
-    plot_files([result], out_dir=out, dpi=dpi, figures=list(figures), processes=1)
+    kind, source, out, dpi, name = task
+    if kind == "result":
+        return plot_files([source], out_dir=out, dpi=dpi, figures=[name], processes=1)[0]
+    out.mkdir(parents=True, exist_ok=True)
+    return draw_all([job for job in sweep_jobs(read_sweep(source), out, "png")
+                     if job[3].stem == name], "png", dpi, 1)[0]
 
 
-def draw(tasks: list[tuple[Path, Path, int, tuple[str, ...]]], jobs: int) -> None:
-    """``foldopt plot RESULT --out OUT --dpi DPI --figure ...`` for every task, one
-    figure per process, ``jobs`` side by side (the summaries, the slowest, first)."""
+def draw(tasks: list[tuple[Path, Path, int, tuple[str, ...]]],
+         sweeps: list[tuple[Path, Path, int]], pool) -> list[Path]:
+    """``foldopt plot RESULT --out OUT --dpi DPI --figure ...`` for every task and
+    ``foldopt plot-sweep SWEEP --out OUT --dpi DPI`` for every sweep, one figure per
+    task of ``pool`` (the slowest, the summaries, first); the files written."""
     from foldopt.plots import FIGURES
+    from foldopt.plots_sweep import sweep_jobs
+    from foldopt.sweep import read_sweep
 
-    one = [(result, out, dpi, (name,)) for result, out, dpi, figures in tasks
+    one = [("result", result, out, dpi, name) for result, out, dpi, figures in tasks
            for name in (figures or FIGURES)]
-    one.sort(key=lambda t: t[3][0] != "summary")
-    with Progress(console=console, transient=True) as bar, _pool(jobs, fresh=False) as pool:
+    for sweep, out, dpi in sweeps:
+        one += [("sweep", sweep, out, dpi, job[3].stem)
+                for job in sweep_jobs(read_sweep(sweep), out, "png")]
+    one.sort(key=lambda t: t[4] != "summary")
+    with Progress(console=console, transient=True) as bar:
         job = bar.add_task("figures", total=len(one))
-        for _ in pool.imap_unordered(_draw_one, one):
+        written = []
+        for path in pool.imap_unordered(_draw_one, one):
+            written.append(path)
             bar.advance(job)
+    return sorted(written)
+
+
+def small_copy(source: Path, target: Path, dpi: int = SMALL_DPI) -> None:
+    """The PNG ``source`` (drawn at :data:`FULL_DPI`) scaled to ``dpi`` into ``target``:
+    the docs' small copies are the figures resampled, not drawn again."""
+    from PIL import Image
+
+    from foldopt.paths import atomic_path
+
+    with Image.open(source) as full:
+        scale = dpi / FULL_DPI
+        small = full.resize((round(full.width * scale), round(full.height * scale)),
+                            Image.Resampling.LANCZOS)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(target) as tmp:
+        small.save(tmp, format="png", dpi=(dpi, dpi))
 
 
 def planar_deviation(xyz: np.ndarray) -> np.ndarray:
@@ -395,7 +435,8 @@ def _took(what: str, since: tuple[float, float]) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the sweep and experiments")
-    parser.add_argument("--force", action="store_true", help="solve again even if present")
+    parser.add_argument("--force", action="store_true",
+                        help="solve again even if present (the sweeps too)")
     parser.add_argument("--update-docs", action="store_true",
                         help="also rewrite docs/paper-figures/ and the tables of "
                              "docs/paper-comparison.md (tracked files)")
@@ -404,46 +445,65 @@ def main() -> None:
     args = parser.parse_args()
     if args.update_docs and args.quick:
         parser.error("--update-docs rewrites every table: run it without --quick")
-    # the workers inherit these imports
-    import foldopt.pipeline
-    import foldopt.plots  # noqa: F401
-
-    OUT.mkdir(parents=True, exist_ok=True)
-    figures = OUT / "figures"
-    # every solve first, the slowest first, two at a time
-    tasks = [(case, (), None) for case in CASES] + [(case, (AUTO,), None) for case in CASES]
-    if not args.quick:
-        tasks += experiment_solves()
     clock = time.perf_counter(), _cpu()
-    refused = solve_all(tasks, args.force, args.jobs, "solving the cases and experiments")
-    clock = _took(f"{len(tasks)} solves", clock)
-    for path, error in refused.items():
-        if error is not None and "experiments" not in path.parts:
-            raise SystemExit(f"{path.name}: {error}")
+    # the two K / gamma0 studies run beside the solves (every core busy while one of
+    # them starts its processes or waits for its last point), their output kept for
+    # when the solves are done
     study_dir = converged_study = None
+    studies = []
     if not args.quick:
         study_dir, converged_study = OUT / STUDY, CONVERGED / STUDY
         for out, sets in ((study_dir, []), (converged_study, ["--set", AUTO])):
-            console.print(f"K / gamma0 study -> {out}")
-            subprocess.run([sys.executable, "-m", "foldopt", "sweep",
-                            str(CONFIGS / f"{STUDY}.yaml"), "--out", str(out),
-                            "--jobs", str(args.jobs), *sets], cwd=ROOT, check=False)
-            clock = _took("the sweep", clock)
-        subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
-                        str(study_dir / "sweep.h5"), "--out", str(figures)], cwd=ROOT,
-                       check=False)
+            if args.force and out.is_dir():  # the sweep keeps finished points: start afresh
+                shutil.rmtree(out)
+            studies.append((out, subprocess.Popen(
+                [sys.executable, "-m", "foldopt", "sweep", str(CONFIGS / f"{STUDY}.yaml"),
+                 "--out", str(out), "--jobs", str(args.jobs), "--quiet", *sets], cwd=ROOT,
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)))
+    try:
+        # the workers inherit these imports (while the studies start on the other core)
+        import foldopt.pipeline
+        import foldopt.plots
+        import foldopt.plots_sweep  # noqa: F401
+
+        OUT.mkdir(parents=True, exist_ok=True)
+        # every solve, the slowest first, two at a time
+        tasks = [(case, (), None) for case in CASES] + [(case, (AUTO,), None) for case in CASES]
+        if not args.quick:
+            tasks += experiment_solves()
+        refused = solve_all(tasks, args.force, args.jobs, "solving the cases and experiments")
+    except BaseException:  # a solve failed, or Ctrl-C: the studies stop too
+        for _, study in studies:
+            study.kill()
+            study.wait()
+        raise
+    for out, study in studies:
+        said, _ = study.communicate()  # exit 1: some point did not converge, said there
+        console.print(f"K / gamma0 study -> {out}\n{said.strip()}", soft_wrap=True)
+    clock = _took(f"{len(tasks)} solves" + (" and the two studies beside them" if studies
+                                           else ""), clock)
+    for path, error in refused.items():
+        if error is not None and "experiments" not in path.parts:
+            raise SystemExit(f"{path.name}: {error}")
+    figures = OUT / "figures"
+    sweeps = [] if study_dir is None else [(study_dir / "sweep.h5", figures, FULL_DPI)]
+    # the figures, and the tables (which read every result file again) side by side in
+    # one pool: the tables' few long tasks first, the figures around them
+    with _pool(args.jobs, fresh=False) as pool:
+        pending = ([] if args.quick else [pool.apply_async(experiments, (args.force, refused))])
+        pending += [pool.apply_async(claims, (OUT, study_dir)),
+                    pool.apply_async(claims, (CONVERGED, converged_study)),
+                    pool.apply_async(degree_table)]
+        drawn = draw([(OUT / f"{case}.h5", figures, FULL_DPI, ()) for case in CASES], sweeps,
+                     pool)
+        *more, rows, converged, degrees = [task.get() for task in pending]
     # small copies for docs/paper-comparison.md: into docs/ only when asked
     docs_figures = ROOT / "docs" / "paper-figures" if args.update_docs else OUT / "docs-figures"
-    draw([(OUT / f"{case}.h5", figures, 150, ()) for case in CASES]
-         + [(OUT / f"{case}.h5", docs_figures, 60, ("summary", "regression", "deviation"))
-            for case in CASES], args.jobs)
-    if study_dir is not None:
-        subprocess.run([sys.executable, "-m", "foldopt", "plot-sweep",
-                        str(study_dir / "sweep.h5"), "--out", str(docs_figures), "--dpi", "60"],
-                       cwd=ROOT, check=False, capture_output=True)
-    clock = _took("the figures (cases and sweep)", clock)
-    rows = claims(OUT, study_dir)
-    converged = claims(CONVERGED, converged_study)
+    for path in drawn:
+        if path.stem.endswith(("_summary", "_regression", "_deviation")) or \
+                path.stem.startswith("sweep_"):
+            small_copy(path, docs_figures / path.name)
+    clock = _took("the figures (cases and study) and the tables", clock)
     table = ["| claim | paper | foldopt, degree 6 | foldopt, converged |", "|---|---|---|---|"]
     for (a, b, c), (a2, _, c2) in zip(rows, converged, strict=True):
         table.append(f"| {a} | {b} | {c} | {c2 if a2 == a else a2 + ': ' + c2} |")
@@ -454,10 +514,10 @@ def main() -> None:
                         "the degree raised until the energy agrees with the next degree to "
                         "1e-3 and the\nangles to 1e-2 rad, see `docs/guide.md`).\n\n"
                         + "\n".join(table)}
-    tables["degrees"] = "\n".join(degree_table())
+    tables["degrees"] = "\n".join(degrees)
     text = "\n".join(table) + "\n\n" + tables["degrees"]
     if not args.quick:
-        convergence, variants = experiments(args.force, refused)
+        convergence, variants = more[0]
         tables["convergence"] = "\n".join(convergence)
         tables["variants"] = "\n".join(variants)
         text += "\n\n" + tables["convergence"] + "\n\n" + tables["variants"]

@@ -65,13 +65,14 @@ def plot(
     if len(results) == 1 and h5format.is_kind(results[0], h5format.SWEEP):
         from foldopt.cli_sweep import plot_sweep
 
-        plot_sweep(results[0], out_dir=out, fmt=fmt, dpi=dpi)
+        plot_sweep(results[0], out_dir=out, fmt=fmt, dpi=dpi, jobs=jobs)
         return
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
         raise fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.figure_files import FigureError
     from foldopt.paths import written_together
-    from foldopt.plots import FigureError, plot_files
+    from foldopt.plots import plot_files
 
     try:
         with written_together():  # every figure, or none

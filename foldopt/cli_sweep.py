@@ -351,19 +351,27 @@ def plot_sweep(
     fmt: Annotated[str, typer.Option("--format", "-f", help="png, svg or pdf.")] = "png",
     dpi: Annotated[int, typer.Option("--dpi", min=10, max=2400,
                                      help="Resolution of PNG figures.")] = 150,
+    jobs: Annotated[int | None, typer.Option(
+        "--jobs", "-j", min=1, max=256,
+        help="Processes drawing figures side by side (default: every core; 1 on systems "
+             "without fork).")] = None,
 ) -> None:
     """Draw a sweep: energy, reduction and fold-angle range per axis, heat maps, rulings."""
     fmt = fmt.lower()
     if fmt not in ("png", "svg", "pdf"):
         raise fail(f"--format {fmt!r}: use png, svg or pdf")
+    from foldopt.figure_files import FigureError
     from foldopt.paths import written_together
     from foldopt.plots_sweep import plot_sweep_file
 
     try:
         with written_together():  # every figure, or none
-            written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi)
+            written = plot_sweep_file(sweep_file, out_dir=out_dir, fmt=fmt, dpi=dpi,
+                                      processes=jobs)
     except ValueError as exc:
         raise fail(str(exc)) from None
+    except FigureError as exc:
+        raise fail(f"could not draw {exc}; no figure written") from None
     except OSError as exc:
         raise fail(f"could not write the figures ({exc.strerror or exc})") from None
     for path in written:

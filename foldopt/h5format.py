@@ -26,6 +26,7 @@ error.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -145,16 +146,21 @@ def check_header(attrs: Any, kind: FileType, path: str | os.PathLike) -> tuple[i
 MAX_ELEMENTS = 10_000_000
 
 
-def _link(group: Any, name: str, path: str) -> Any:
-    import h5py
+def _link(group: Any, name: str, path: str) -> bool:
+    """Whether ``group`` has a link ``name``; a link other than a hard one (soft, to
+    another file, user-defined) is refused before anything follows it. Read through
+    h5py's low-level link table: a quarter of the time of ``group.get(name,
+    getlink=True)``, which builds a link object to look at."""
+    from h5py import h5l
 
-    link = group.get(name, getlink=True)
-    if link is None:
-        return None
-    if not isinstance(link, h5py.HardLink):
-        kind = "to another file" if isinstance(link, h5py.ExternalLink) else "(soft)"
+    try:
+        info = group.id.links.get_info(name.encode())
+    except (KeyError, RuntimeError):  # no such name (h5py: RuntimeError, by version)
+        return False
+    if info.type != h5l.TYPE_HARD:
+        kind = "to another file" if info.type == h5l.TYPE_EXTERNAL else "(soft)"
         raise ValueError(f"{path} is a link {kind}; a foldopt file holds its data itself")
-    return link
+    return True
 
 
 def has(group: Any, path: str) -> bool:
@@ -164,7 +170,7 @@ def has(group: Any, path: str) -> bool:
 
     obj = group
     for part in path.split("/"):
-        if not isinstance(obj, h5py.Group) or _link(obj, part, path) is None:
+        if not isinstance(obj, h5py.Group) or not _link(obj, part, path):
             return False
         obj = obj[part]
     return True
@@ -182,7 +188,7 @@ def member(group: Any, path: str) -> Any:
     for part in path.split("/"):
         if not isinstance(obj, h5py.Group):
             raise TypeError(f"{path}: {part!r} is inside a {type(obj).__name__}, not a group")
-        if _link(obj, part, path) is None:
+        if not _link(obj, part, path):
             raise KeyError(f"{path} is missing")
         obj = obj[part]
     return obj
@@ -193,29 +199,51 @@ def dataset(group: Any, path: str, *, kinds: str = "fiu", shape: tuple | None = 
     """The dataset at ``path``, checked before it is read: stored in the file (not
     virtual, no external storage), of a dtype kind in ``kinds`` (``"text"``: strings,
     read as ``str``), of at most ``max_elements`` elements, of ``shape`` (or with
-    ``ndim`` dimensions)."""
-    import h5py
+    ``ndim`` dimensions).
 
-    obj = member(group, path)
-    if not isinstance(obj, h5py.Dataset):
-        raise TypeError(f"{path} is a {type(obj).__name__}, not a dataset")
-    if obj.is_virtual or obj.external:
+    Numbers are read through h5py's low-level dataset (``h5py.h5d``): the same checks
+    and bytes as through an ``h5py.Dataset``, a quarter of the time (a result file reads
+    some 75 arrays)."""
+    from h5py import h5d, h5o, h5s
+
+    head, _, name = path.rpartition("/")
+    parent = member(group, head) if head else group
+    if not _link(parent, name, path):
+        raise KeyError(f"{path} is missing")
+    kind = h5o.get_info(parent.id, name.encode()).type
+    if kind != h5o.TYPE_DATASET:
+        what = {h5o.TYPE_GROUP: "Group", h5o.TYPE_NAMED_DATATYPE: "Datatype"}.get(kind, "object")
+        raise TypeError(f"{path} is a {what}, not a dataset")
+    dsid = h5d.open(parent.id, name.encode())
+    plist = dsid.get_create_plist()
+    if plist.get_layout() == h5d.VIRTUAL or plist.get_external_count() > 0:
         raise ValueError(f"{path} is stored outside the file (a virtual dataset or external "
                          "storage); a foldopt file holds its data itself")
     text = kinds == "text"
-    if text and h5py.check_string_dtype(obj.dtype) is None:
-        raise TypeError(f"{path} holds {obj.dtype} data, not text")
-    if not text and obj.dtype.kind not in kinds:
-        raise TypeError(f"{path} holds {obj.dtype} data, not numbers")
-    found = obj.shape if obj.shape is not None else None
-    if obj.size is None or found is None or obj.size > max_elements:
-        raise ValueError(f"{path} declares {obj.size} elements, more than a foldopt file "
+    dtype = dsid.dtype
+    if text:
+        import h5py
+
+        if h5py.check_string_dtype(dtype) is None:
+            raise TypeError(f"{path} holds {dtype} data, not text")
+    elif dtype.kind not in kinds:
+        raise TypeError(f"{path} holds {dtype} data, not numbers")
+    space = dsid.get_space()
+    found = None if space.get_simple_extent_type() == h5s.NULL else space.shape
+    size = None if found is None else math.prod(found)
+    if size is None or size > max_elements:
+        raise ValueError(f"{path} declares {size} elements, more than a foldopt file "
                          f"holds ({max_elements})")
     if shape is not None and found != tuple(shape):
         raise ValueError(f"{path} has shape {found}, expected {tuple(shape)}")
     if ndim is not None and len(found) != ndim:
         raise ValueError(f"{path} has shape {found}, expected a {ndim}-D array")
-    return obj.asstr()[()] if text else obj[()]
+    if text:
+        return parent[name].asstr()[()]
+    out = np.empty(found, dtype=dtype)
+    if size:
+        dsid.read(h5s.ALL, h5s.ALL, out)
+    return out if out.ndim else out[()]
 
 
 def string(value: Any) -> str:

@@ -25,7 +25,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from foldopt.paths import atomic_path
+from foldopt.figure_files import Job, draw_all
 from foldopt.sweep import DONE, NOT_CONVERGED, STATUS_CODES, SweepData, read_sweep
 
 #: The paper's bound on the spread of the natural ruling angles (rad).
@@ -270,34 +270,42 @@ def rulings_spread_figure(data: SweepData) -> Figure:
     return fig
 
 
+#: How long each sweep figure takes to draw, relative (measured, 42 points): the
+#: processes start the longest first.
+_COST = {"heatmap": 5, "axis": 4, "rulings": 4}
+
+
 def plot_sweep_file(
     path: str | os.PathLike,
     *,
     out_dir: str | os.PathLike | None = None,
     fmt: str = "png",
     dpi: int = 150,
+    processes: int | None = 1,
 ) -> list[Path]:
     """Write the figures of ``sweep.h5``: ``sweep_<leaf>``, ``sweep_heatmap`` (two or
-    more grid axes) and ``sweep_rulings``. Raises ``ValueError`` if it is no sweep."""
+    more grid axes) and ``sweep_rulings``, drawn side by side in ``processes``
+    processes (None: every core, as ``foldopt plot-sweep`` does; see
+    :func:`foldopt.figure_files.draw_all`). Raises ``ValueError`` if it is no sweep,
+    :class:`foldopt.figure_files.FigureError` naming a figure that cannot be drawn."""
     path = Path(path)
     data = read_sweep(path)
     folder = Path(out_dir) if out_dir is not None else path.parent
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
+    return draw_all(sweep_jobs(data, folder, fmt), fmt, dpi, processes, _COST)
 
-    def save(fig: Figure, stem: str) -> None:
-        target = folder / f"{stem}.{fmt}"
-        with atomic_path(target) as tmp:  # whole or not there (a failure, Ctrl-C)
-            fig.savefig(tmp, format=fmt, dpi=dpi)
-        written.append(target)
 
+def sweep_jobs(data: SweepData, folder: Path, fmt: str) -> list[Job]:
+    """The figures of a sweep, as :func:`foldopt.figure_files.draw_all` takes them:
+    ``sweep_<leaf>`` per axis, ``sweep_heatmap`` (two or more grid axes, not zipped),
+    ``sweep_rulings`` (where the sweep kept its ruling angles)."""
     leaves = [key.rsplit(".", 1)[-1] for key, _, _ in data.axes]
     if len(set(leaves)) < len(leaves):
         leaves = [key.replace(".", "_") for key, _, _ in data.axes]
-    for k, leaf in enumerate(leaves):
-        save(axis_figure(data, k), f"sweep_{leaf}")
+    jobs: list[Job] = [("axis", axis_figure, (data, k), folder / f"sweep_{leaf}.{fmt}")
+                       for k, leaf in enumerate(leaves)]
     if not data.zipped and len(data.axes) >= 2:
-        save(heatmap_figure(data, 0, 1), "sweep_heatmap")
+        jobs.append(("heatmap", heatmap_figure, (data, 0, 1), folder / f"sweep_heatmap.{fmt}"))
     if data.t is not None:
-        save(rulings_spread_figure(data), "sweep_rulings")
-    return written
+        jobs.append(("rulings", rulings_spread_figure, (data,), folder / f"sweep_rulings.{fmt}"))
+    return jobs

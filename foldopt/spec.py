@@ -32,7 +32,7 @@ import difflib
 import math
 import re
 import reprlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -968,7 +968,7 @@ def _parse_sheet(section: Mapping, length: float | None = None) -> SheetSpec:
 def _parse_material(section: Mapping) -> MaterialSpec:
     if section.get("K") is None:
         raise SpecError("material.K", "required: the nondimensional crease stiffness, >= 0")
-    stiffness = _number(section["K"], "material.K")
+    stiffness = _plain_number(section["K"], "material.K")
     if not stiffness >= 0:
         raise SpecError("material.K", f"must be >= 0, got {_exact(stiffness)}")
     if section.get("gamma0") is None:
@@ -1070,7 +1070,31 @@ def _parse_basis(section: Mapping) -> BasisSpec:
     )
 
 
-def _parse_fold(section: Mapping, size: int, gamma0: float, closed: bool) -> FoldSpec:
+def _torsion_reader(metres: float | None) -> Callable[[Any, str], float]:
+    """How a ``fold.tau`` coefficient is read: a number per length unit of the spec; with
+    ``units:`` (``metres`` per length unit) also with a unit of 1/length (``0.01 1/mm``);
+    without, a unit is refused saying why."""
+    if metres is None:
+        return _plain_number
+
+    def read(value: Any, key: str) -> float:
+        if isinstance(value, str):
+            try:
+                q = un.parse_quantity(value)
+            except un.NotAQuantity:
+                return _number(value, key)
+            except un.UnitError as error:
+                raise SpecError(key, str(error)) from None
+            if q.unit is not None:
+                return _quantity(value, key, (-1, 0, 0), bare=None,
+                                 example="0.01 1/mm") * metres
+        return _number(value, key)
+
+    return read
+
+
+def _parse_fold(section: Mapping, size: int, gamma0: float, closed: bool,
+                metres: float | None = None) -> FoldSpec:
     mode = section.get("mode")
     if mode is None:
         mode = "natural"
@@ -1083,7 +1107,7 @@ def _parse_fold(section: Mapping, size: int, gamma0: float, closed: bool) -> Fol
             "fold.mode", f"must be one of {', '.join(FOLD_MODES)}, got {_describe(mode)}{hint}"
         )
     gamma = _coefficients(section.get("gamma"), "fold.gamma", size, gamma0, _angle)
-    tau = _coefficients(section.get("tau"), "fold.tau", size, 0.0)
+    tau = _coefficients(section.get("tau"), "fold.tau", size, 0.0, _torsion_reader(metres))
     lobes = section.get("lobes")
     if lobes is not None and not closed:
         raise SpecError("fold.lobes", "only for a closed crease (crease.closed: true)")
@@ -1183,7 +1207,7 @@ def parse_spec(mapping: Mapping, *, default_name: str = "foldopt",
     # a Legendre basis of degree d has d + 1 coefficients; a Fourier basis of d modes 2 d + 1
     top = basis.max_degree if basis.auto else basis.degree
     size = 2 * top + 1 if crease.closed else top + 1
-    fold = _parse_fold(sections["fold"], size, material.gamma0, crease.closed)
+    fold = _parse_fold(sections["fold"], size, material.gamma0, crease.closed, metres)
     if crease.closed and fold.lobes > top:
         raise SpecError("fold.lobes", f"{fold.lobes} torsion lobes need basis.degree >= "
                         f"{fold.lobes} Fourier modes, got {top}")

@@ -340,6 +340,13 @@ def test_a_fold_not_converged_in_degree_says_so_at_the_top(real_small_result, co
     else:
         assert outcome.startswith("outcome: folded (converged), but not converged in degree")
         assert ">not converged in degree</span>" in page
+    # a failed solve has no fold to converge in degree: neither says so (the page did)
+    failed = dataclasses.replace(r, optimizer=dataclasses.replace(r.optimizer, success=False))
+    out = io.StringIO()
+    print_summary(failed, "x.h5", Console(file=out, width=400))
+    assert "not converged in degree" not in out.getvalue()
+    page = header_html(failed, Path("x.h5"))
+    assert ">NOT converged</span>" in page and "not converged in degree" not in page
 
 
 def test_the_largest_torsion_names_every_place_that_ties():

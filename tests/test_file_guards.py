@@ -518,8 +518,8 @@ def test_ctrl_c_in_any_command_is_one_line_and_exit_130(tmp_path, monkeypatch, g
 def test_ctrl_c_while_a_figure_is_saved_leaves_none(tmp_path, monkeypatch, good, jobs):
     """Ctrl-C while ``plot`` saves its rulings figure (in one process, or in one of two
     worker processes): none of the figures is left, nor a temporary. The interrupt comes
-    from the call that writes the PNG's bytes (``plots.save_figure`` stores them through
-    Pillow), after half a file is written."""
+    from the call that writes the PNG's bytes (``figure_files.save_figure`` stores them
+    through Pillow), after half a file is written."""
     from PIL import Image
 
     real = Image.Image.save

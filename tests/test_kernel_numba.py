@@ -278,7 +278,8 @@ def test_a_large_sweep_asks_for_the_compiled_kernel_and_a_small_one_does_not(mon
     assert asked == [6 * worker.EVALUATIONS_PER_POINT, 10_000 * worker.EVALUATIONS_PER_POINT]
     assert kernel._expected == 0  # not left behind for the process's next work
     assert 6 * worker.EVALUATIONS_PER_POINT < COMPILED_AFTER
-    assert 50 * worker.EVALUATIONS_PER_POINT >= COMPILED_AFTER
+    assert 24 * worker.EVALUATIONS_PER_POINT < COMPILED_AFTER  # the docs' "25 points or more"
+    assert 25 * worker.EVALUATIONS_PER_POINT >= COMPILED_AFTER
 
 
 def test_cli_refuses_an_unknown_kernel_before_any_work(tmp_path):

@@ -19,7 +19,7 @@ from matplotlib.collections import LineCollection
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from typer.testing import CliRunner
 
-from foldopt import cli_figures, plots
+from foldopt import cli_figures, figure_files, plots
 from foldopt.store import write_result
 
 DPI = 60  # small figures keep the tests fast
@@ -133,7 +133,7 @@ def test_plot_files_single(tmp_path, synthetic_quarter_circle_h5):
 
 @pytest.mark.parametrize("name", list(plots.SINGLE))
 def test_png_saved_in_one_pass_has_matplotlibs_pixels(synthetic_quarter_circle, name):
-    """plots.save_figure (the layout engine run alone, one drawing, RGB) gives the pixels
+    """figure_files.save_figure (the layout engine run alone, one drawing, RGB) gives the pixels
     of matplotlib's own savefig (layout by a drawing without output, then the drawing),
     and its resolution and metadata."""
     import io
@@ -142,7 +142,7 @@ def test_png_saved_in_one_pass_has_matplotlibs_pixels(synthetic_quarter_circle, 
 
     theirs, mine = io.BytesIO(), io.BytesIO()
     plots.SINGLE[name](synthetic_quarter_circle).savefig(theirs, format="png", dpi=DPI)
-    plots.save_figure(plots.SINGLE[name](synthetic_quarter_circle), mine, "png", DPI)
+    figure_files.save_figure(plots.SINGLE[name](synthetic_quarter_circle), mine, "png", DPI)
     a, b = Image.open(theirs), Image.open(mine)
     assert b.mode == "RGB" and a.info == b.info
     pa, pb = np.asarray(a), np.asarray(b.convert("RGBA"))
@@ -170,7 +170,7 @@ def test_figures_drawn_side_by_side_are_the_same_files(tmp_path, synthetic_quart
                                                       monkeypatch):
     """Two processes draw the same bytes as one, returned in the same order; a figure
     that fails in a worker process fails the call."""
-    if plots.plot_jobs(6) < 2:
+    if figure_files.plot_jobs(6) < 2:
         pytest.skip("one core, or no fork: figures are drawn in this process")
     one = plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "one", dpi=DPI,
                            processes=1)
@@ -184,7 +184,8 @@ def test_figures_drawn_side_by_side_are_the_same_files(tmp_path, synthetic_quart
         raise RuntimeError("this figure cannot be drawn")
 
     monkeypatch.setitem(plots.SINGLE, "deviation", broken)
-    with pytest.raises(plots.FigureError, match=r"quarter_deviation\.png: .*cannot be drawn"):
+    with pytest.raises(figure_files.FigureError,
+                       match=r"quarter_deviation\.png: .*cannot be drawn"):
         plots.plot_files([synthetic_quarter_circle_h5], out_dir=tmp_path / "bad", dpi=DPI,
                          processes=2)
     # the command: one line naming the figure, exit 2, and no figure at all

@@ -507,6 +507,33 @@ def test_a_unit_in_a_spec_without_units_says_so(item, key):
     assert str(plain.value).count("crease.s:") == 1 and "invalid syntax" in str(plain.value)
 
 
+@pytest.mark.parametrize(("item", "key"), [("material.K=2 N", "material.K"),
+                                           ("fold.tau=[0, 0.01 1/mm]", "fold.tau[1]")])
+def test_a_unit_on_a_number_of_a_spec_without_units_says_so(item, key):
+    """``material.K`` and ``fold.tau`` with a unit in a spec without ``units:``: refused
+    saying so (they read as a syntax error at column 3)."""
+    with pytest.raises(SpecError) as info:
+        spec_from_yaml(FULL, [item])
+    assert info.value.key == key and "invalid syntax" not in str(info.value)
+    assert "has a unit" in str(info.value) and "docs/units.md" in str(info.value)
+
+
+def test_torsion_with_a_unit_in_a_spec_with_units():
+    """With ``units: {length: mm}``, a ``fold.tau`` coefficient is per millimetre: ``0.01``,
+    ``0.01 1/mm`` and ``10 1/m`` are the same start; a length is refused."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "configs" / "polypropylene_quarter_circle.yaml"
+            ).read_text()
+    taus = [spec_from_yaml(text, [f"fold.tau=[0, {value}]"]).fold.tau
+            for value in ("0.01", "0.01 1/mm", "10 1/m")]
+    assert taus[0][1] != 0 and taus[1] == pytest.approx(taus[0], rel=1e-14)
+    assert taus[2] == pytest.approx(taus[0], rel=1e-14)
+    with pytest.raises(SpecError, match=r"fold.tau\[1\]: '1 mm' is a length, expected an "
+                                        r"inverse length"):
+        spec_from_yaml(text, ["fold.tau=[0, 1 mm]"])
+
+
 def test_a_problem_is_blamed_on_the_override_of_its_key_only():
     from foldopt.spec import _same_entry
 

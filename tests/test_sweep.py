@@ -321,6 +321,39 @@ def test_plot_sweep(serial_cold, tmp_path):
     assert res.exit_code == 2 and "not a foldopt sweep" in res.output
 
 
+def test_plot_sweep_in_two_processes_same_figures_or_none(serial_cold, tmp_path,
+                                                          monkeypatch):
+    """The sweep's figures drawn side by side (``--jobs 2``, as by default) are those drawn
+    in one process, pixel for pixel; a figure that cannot be drawn is named, and none of
+    the figures is written."""
+    import matplotlib.image as mpimg
+
+    from foldopt import figure_files, plots_sweep
+
+    if figure_files.plot_jobs(4) < 2:
+        pytest.skip("one core or no fork here: the figures are drawn in one process")
+    for jobs in ("1", "2"):
+        res = runner.invoke(app, ["plot-sweep", str(serial_cold / "sweep.h5"), "--out",
+                                  str(tmp_path / jobs), "--jobs", jobs, "--dpi", "40"])
+        assert res.exit_code == 0, res.output
+    names = sorted(p.name for p in (tmp_path / "1").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "2").iterdir()) and len(names) == 4
+    for name in names:
+        assert np.array_equal(mpimg.imread(tmp_path / "1" / name),
+                              mpimg.imread(tmp_path / "2" / name)), name
+
+    def broken(data, *args):
+        raise ValueError("this heat map cannot be drawn")
+
+    monkeypatch.setattr(plots_sweep, "heatmap_figure", broken)
+    res = runner.invoke(app, ["plot-sweep", str(serial_cold / "sweep.h5"), "--out",
+                              str(tmp_path / "bad"), "--jobs", "2"])
+    assert res.exit_code == 2
+    assert "could not draw sweep_heatmap.png: ValueError: this heat map cannot be drawn" in \
+        " ".join(res.output.split())
+    assert list((tmp_path / "bad").iterdir()) == []
+
+
 # --------------------------------------------------------------------------- hostile input
 # (issue 16 item 5; issue 18 items 5, 6, 7, 9, 11, 12, 14: each test failed before its fix)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from foldopt.conventions import EXIT_CLASSES, SIDES
+from foldopt.conventions import EXIT_CLASSES, FOLDED, SIDES
 from foldopt.report import figures as fg
 from foldopt.report.labels import DENSITY, ENERGY, LENGTH, MODEL, PER_LENGTH, PageUnits
 from foldopt.report.page import esc, figure_html, relative_link, render
@@ -122,7 +122,9 @@ def header_html(result: Result, source: Path, units: PageUnits = MODEL) -> str:
     opt = result.optimizer
     chip = ('<span class="chip">converged</span>' if opt.success
             else '<span class="chip bad">NOT converged</span>')
-    if result.degree is not None and not result.degree.converged:  # as the summary says
+    if result.status == FOLDED and result.degree is not None and not result.degree.converged:
+        # as the summary's outcome line says: of a fold (a flat sheet or a failed solve
+        # has no fold to converge)
         chip += (f' <span class="chip warn" title="{esc(result.degree.describe())}">'
                  'not converged in degree</span>')
     rows = crease_rows(result)

@@ -60,9 +60,11 @@ class PointTask:
 
 
 #: A low estimate of a point's evaluations (warm-started points of the quarter circle take
-#: 40-100): a sweep of COMPILED_AFTER / EVALUATIONS_PER_POINT = 50 points or more
-#: switches every process to the compiled kernel at once.
-EVALUATIONS_PER_POINT = 20
+#: 40-100): a sweep of COMPILED_AFTER / EVALUATIONS_PER_POINT = 25 points or more
+#: switches every process to the compiled kernel at once. (At 20, the 50 points it took,
+#: the paper's 42-point K / gamma0 study spent 10.4-11.5 s of CPU where it now spends
+#: 6.9-7.6 s, three runs each: ``docs/dev/performance.md``.)
+EVALUATIONS_PER_POINT = 40
 
 
 def _warm_for(spec: Spec, warm: Mapping[str, Any] | None,
