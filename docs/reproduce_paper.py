@@ -7,11 +7,11 @@
 Each case is solved as ``foldopt solve`` solves it (the same functions: the spec
 read with its ``--set`` overrides, solved, written), each solve in a fresh process
 forked from this one, two at a time (``--jobs``); the two K / gamma0 studies with
-``foldopt sweep``, beside the solves; the figures as ``foldopt
-plot`` and ``foldopt plot-sweep`` draw them, one per process, side by side (the small
-copies for the docs are those figures scaled down). A fresh process per solve keeps
-every solve what one ``foldopt solve``
-computes (the kernel choice counts a process's evaluations, see foldopt/kernel.py).
+``foldopt sweep``, beside the solves; the figures as ``foldopt plot`` and ``foldopt
+plot-sweep`` draw them, one per process, side by side (the small copies for the docs
+are those figures scaled down). A fresh process per solve keeps every solve what one
+``foldopt solve`` computes (the kernel choice counts a process's evaluations, see
+foldopt/kernel.py).
 The claims of Badger et al. (2019) are then measured from the HDF5 files and
 printed as a markdown table (also written to ``runs/paper/comparison.md``),
 followed by the experiments that explain the differences (basis degree,
@@ -420,6 +420,20 @@ def update_docs(tables: dict[str, str]) -> None:
     console.print(f"updated {path.relative_to(ROOT)}: {', '.join(tables)}")
 
 
+def _stop(studies: list[tuple[Path, subprocess.Popen]]) -> None:
+    """Stop the studies still running as Ctrl-C stops a sweep (SIGTERM: it ends its
+    points in flight and writes what is finished), then for good after 10 s."""
+    running = [study for _, study in studies if study.poll() is None]
+    for study in running:
+        study.terminate()
+    for study in running:
+        try:
+            study.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            study.kill()
+            study.wait()
+
+
 def _cpu() -> float:
     """CPU seconds of this process and its finished children (workers, commands)."""
     t = os.times()
@@ -451,11 +465,14 @@ def main() -> None:
     # when the solves are done
     study_dir = converged_study = None
     studies = []
+    before = {}  # each study's summary as it was: a new one must replace it
     if not args.quick:
         study_dir, converged_study = OUT / STUDY, CONVERGED / STUDY
         for out, sets in ((study_dir, []), (converged_study, ["--set", AUTO])):
             if args.force and out.is_dir():  # the sweep keeps finished points: start afresh
                 shutil.rmtree(out)
+            summary = out / "sweep.h5"
+            before[out] = summary.stat().st_mtime_ns if summary.is_file() else None
             studies.append((out, subprocess.Popen(
                 [sys.executable, "-m", "foldopt", "sweep", str(CONFIGS / f"{STUDY}.yaml"),
                  "--out", str(out), "--jobs", str(args.jobs), "--quiet", *sets], cwd=ROOT,
@@ -472,14 +489,18 @@ def main() -> None:
         if not args.quick:
             tasks += experiment_solves()
         refused = solve_all(tasks, args.force, args.jobs, "solving the cases and experiments")
-    except BaseException:  # a solve failed, or Ctrl-C: the studies stop too
-        for _, study in studies:
-            study.kill()
-            study.wait()
+        for out, study in studies:
+            said, _ = study.communicate()
+            console.print(f"K / gamma0 study -> {out}\n{said.strip()}", soft_wrap=True)
+            summary = out / "sweep.h5"
+            # exit 1 with a new summary: a point did not converge (said above)
+            if study.returncode not in (0, 1) or not summary.is_file() or \
+                    summary.stat().st_mtime_ns == before[out]:
+                raise SystemExit(f"the K / gamma0 study into {out} failed (exit "
+                                 f"{study.returncode}, no new sweep.h5); its output is above")
+    except BaseException:  # a solve or a study failed, or Ctrl-C: the studies stop too
+        _stop(studies)
         raise
-    for out, study in studies:
-        said, _ = study.communicate()  # exit 1: some point did not converge, said there
-        console.print(f"K / gamma0 study -> {out}\n{said.strip()}", soft_wrap=True)
     clock = _took(f"{len(tasks)} solves" + (" and the two studies beside them" if studies
                                            else ""), clock)
     for path, error in refused.items():

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -153,6 +154,8 @@ def _link(group: Any, name: str, path: str) -> bool:
     getlink=True)``, which builds a link object to look at."""
     from h5py import h5l
 
+    if not name:  # "a//b", a leading or trailing "/": no such link (HDF5 would refuse it)
+        return False
     try:
         info = group.id.links.get_info(name.encode())
     except (KeyError, RuntimeError):  # no such name (h5py: RuntimeError, by version)
@@ -182,10 +185,16 @@ def member(group: Any, path: str) -> Any:
     A foldopt file holds its data itself: a soft or external link (which h5py would
     follow into another file, a FIFO, ...) is refused before it is followed.
     """
+    return _walk(group, path, path.split("/"))
+
+
+def _walk(group: Any, path: str, parts: Sequence[str]) -> Any:
+    """The object reached from ``group`` by the names ``parts`` (of ``path``, which the
+    messages name), each step a hard link from a group."""
     import h5py
 
     obj = group
-    for part in path.split("/"):
+    for part in parts:
         if not isinstance(obj, h5py.Group):
             raise TypeError(f"{path}: {part!r} is inside a {type(obj).__name__}, not a group")
         if not _link(obj, part, path):
@@ -204,10 +213,13 @@ def dataset(group: Any, path: str, *, kinds: str = "fiu", shape: tuple | None = 
     Numbers are read through h5py's low-level dataset (``h5py.h5d``): the same checks
     and bytes as through an ``h5py.Dataset``, a quarter of the time (a result file reads
     some 75 arrays)."""
+    import h5py
     from h5py import h5d, h5o, h5s
 
-    head, _, name = path.rpartition("/")
-    parent = member(group, head) if head else group
+    *folders, name = path.split("/")
+    parent = _walk(group, path, folders)  # the groups on the way, as member() checks them
+    if not isinstance(parent, h5py.Group):
+        raise TypeError(f"{path}: {name!r} is inside a {type(parent).__name__}, not a group")
     if not _link(parent, name, path):
         raise KeyError(f"{path} is missing")
     kind = h5o.get_info(parent.id, name.encode()).type
@@ -222,8 +234,6 @@ def dataset(group: Any, path: str, *, kinds: str = "fiu", shape: tuple | None = 
     text = kinds == "text"
     dtype = dsid.dtype
     if text:
-        import h5py
-
         if h5py.check_string_dtype(dtype) is None:
             raise TypeError(f"{path} holds {dtype} data, not text")
     elif dtype.kind not in kinds:

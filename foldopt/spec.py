@@ -968,7 +968,16 @@ def _parse_sheet(section: Mapping, length: float | None = None) -> SheetSpec:
 def _parse_material(section: Mapping) -> MaterialSpec:
     if section.get("K") is None:
         raise SpecError("material.K", "required: the nondimensional crease stiffness, >= 0")
-    stiffness = _plain_number(section["K"], "material.K")
+    value = section["K"]
+    try:
+        stiffness = _number(value, "material.K")
+    except SpecError:
+        if isinstance(value, str) and _unit_without_units(value, "material.K") is not None:
+            raise SpecError("material.K", f"{value!r} has a unit, but K is a number (the "
+                            "nondimensional crease stiffness); a spec with units: takes the "
+                            "material instead (material.name, or thickness, youngs_modulus, "
+                            "poisson_ratio, crease_stiffness; docs/units.md)") from None
+        raise
     if not stiffness >= 0:
         raise SpecError("material.K", f"must be >= 0, got {_exact(stiffness)}")
     if section.get("gamma0") is None:

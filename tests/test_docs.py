@@ -100,31 +100,95 @@ def _reproduce_module():
     return module
 
 
+class _Study:
+    """A ``foldopt sweep`` process that has written its summary and ended (exit 0)."""
+
+    def __init__(self, args, **kwargs):
+        out = Path(args[args.index("--out") + 1])
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "sweep.h5").write_bytes(b"")
+        self.returncode = 0
+
+    def communicate(self):
+        return "41 of 42 points done", None
+
+    def poll(self):
+        return self.returncode
+
+
+class _Pool:
+    """A pool that runs each task at once, in this process."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def apply_async(self, function, args=()):
+        value = function(*args)
+        return type("Done", (), {"get": lambda self: value})()
+
+
 @pytest.mark.parametrize("update", [False, True])
 def test_reproduce_paper_leaves_tracked_files_alone_unless_asked(update, tmp_path,
                                                                   monkeypatch):
-    """Without --update-docs nothing under docs/ (version control) is written."""
+    """Without --update-docs nothing under docs/ (version control) is written: neither
+    a figure nor a small copy of one nor a table."""
     module = _reproduce_module()
-    monkeypatch.setattr(module, "OUT", tmp_path / "runs" / "paper")
-    calls, written = [], []
-    monkeypatch.setattr(module, "draw", lambda tasks, jobs: calls.extend(
-        (str(out),) for _, out, _, _ in tasks))
+    out = tmp_path / "runs" / "paper"
+    monkeypatch.setattr(module, "OUT", out)
+    monkeypatch.setattr(module, "CONVERGED", out / "converged")
+    drawn, copies, written = [], [], []
+
+    def draw(tasks, sweeps, pool):
+        drawn.extend(str(folder) for _, folder, _, _ in tasks)
+        drawn.extend(str(folder) for _, folder, _ in sweeps)
+        return [Path(folder) / f"{Path(result).stem}_summary.png"
+                for result, folder, _, _ in tasks]
+
+    monkeypatch.setattr(module, "draw", draw)
+    monkeypatch.setattr(module, "small_copy", lambda source, target: copies.append(str(target)))
+    monkeypatch.setattr(module, "_pool", lambda jobs, fresh=True: _Pool())
     monkeypatch.setattr(module, "solve_all", lambda tasks, *a: {})
     monkeypatch.setattr(module, "claims", lambda out, study: [("claim", "paper", "foldopt")])
     monkeypatch.setattr(module, "degree_table", lambda: ["| c |"])
     monkeypatch.setattr(module, "experiments", lambda force, *a: (["| a |"], ["| b |"]))
-    monkeypatch.setattr(module.subprocess, "run", lambda *a, **k: None)
+    monkeypatch.setattr(module.subprocess, "Popen", _Study)
     monkeypatch.setattr(module, "update_docs", lambda tables: written.append(set(tables)))
     monkeypatch.setattr(sys, "argv", ["reproduce_paper.py", *(["--update-docs"] if update
                                                               else [])])
     module.main()
     docs = str(ROOT / "docs")
-    touched = [arg for args in calls for arg in args if str(arg).startswith(docs)]
+    assert drawn and not any(folder.startswith(docs) for folder in drawn)
+    assert len(copies) == len(module.CASES)  # the summaries' small copies
     if update:
-        assert touched and written == [{"claims", "degrees", "convergence", "variants"}]
+        assert all(c.startswith(docs) for c in copies)
+        assert written == [{"claims", "degrees", "convergence", "variants"}]
     else:
-        assert not touched and not written
-    assert (tmp_path / "runs" / "paper" / "comparison.md").is_file()
+        assert not any(c.startswith(docs) for c in copies) and not written
+    assert (out / "comparison.md").is_file()
+    assert (out / "converged" / module.STUDY / "sweep.h5").is_file()  # both studies ran
+
+
+def test_reproduce_paper_stops_on_a_failed_study(tmp_path, monkeypatch):
+    """A study that ends with an error other than a point not converging (exit 2 here),
+    or writes no summary, stops the script, naming it; nothing after it runs."""
+    module = _reproduce_module()
+    out = tmp_path / "runs" / "paper"
+    monkeypatch.setattr(module, "OUT", out)
+    monkeypatch.setattr(module, "CONVERGED", out / "converged")
+
+    class Failed(_Study):
+        def __init__(self, args, **kwargs):
+            self.returncode = 2
+
+    monkeypatch.setattr(module.subprocess, "Popen", Failed)
+    monkeypatch.setattr(module, "solve_all", lambda tasks, *a: {})
+    monkeypatch.setattr(module, "draw", lambda *a: pytest.fail("drew after a failed study"))
+    monkeypatch.setattr(sys, "argv", ["reproduce_paper.py"])
+    with pytest.raises(SystemExit, match=r"the K / gamma0 study into .* failed \(exit 2"):
+        module.main()
 
 
 def test_multi_crease_study_page_is_complete():

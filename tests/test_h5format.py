@@ -28,7 +28,9 @@ def sample(tmp_path):
         g["bools"] = np.array([True, False])
         g.create_dataset("outside", shape=(4,), dtype="<f8",
                          external=[(str(tmp_path / "raw.bin"), 0, 32)])
+        g["source"] = np.arange(3.0)
         layout = h5py.VirtualLayout(shape=(3,), dtype="f8")
+        layout[:] = h5py.VirtualSource(".", "fields/source", shape=(3,))  # this file
         g.create_virtual_dataset("virtual", layout, fillvalue=0.0)
         g.create_dataset("huge", shape=(20_000_000,), dtype="f8")  # never written: no bytes
         g.create_group("a_group")
@@ -73,6 +75,28 @@ def test_refused_before_read(sample, name, error, message):
         h5format.dataset(f, f"fields/{name}")
 
 
+@pytest.mark.parametrize(("path", "error", "message"), [
+    ("nothing/s", KeyError, r"nothing/s is missing"),
+    ("fields/soft/x", ValueError, r"fields/soft/x is a link \(soft\)"),
+    ("fields/elsewhere/x", ValueError, r"fields/elsewhere/x is a link to another file"),
+    ("fields/s/x", TypeError, r"fields/s/x: 'x' is inside a Dataset, not a group"),
+    ("fields/ints/x/y", TypeError, r"fields/ints/x/y: 'x' is inside a Dataset, not a group"),
+    ("fields//s", KeyError, r"fields//s is missing"),
+    ("/fields/s", KeyError, r"/fields/s is missing"),
+    ("fields/", KeyError, r"fields/ is missing"),
+    ("", KeyError, r" is missing"),
+])
+def test_a_bad_step_on_the_way_is_named_with_the_whole_path(sample, path, error, message):
+    """What is wrong before the dataset's own name (a missing group, a link, a dataset
+    where a group should be, an empty name) is refused as :func:`h5format.member` refuses
+    it, the message naming the whole path."""
+    with h5py.File(sample, "r") as f:
+        with pytest.raises(error, match=message):
+            h5format.dataset(f, path)
+        with pytest.raises(error, match=message):
+            h5format.member(f, path)
+
+
 def test_shape_checks(sample):
     with h5py.File(sample, "r") as f:
         assert h5format.dataset(f, "fields/ints", shape=(3, 4)).shape == (3, 4)
@@ -91,6 +115,7 @@ def test_member_and_has_follow_hard_links_only(sample):
         assert h5format.member(f, "fields/s").shape == (7,)
         assert h5format.has(f, "fields/s") and not h5format.has(f, "fields/nothing")
         assert not h5format.has(f, "fields/s/deeper")  # inside a dataset: no such path
+        assert not h5format.has(f, "") and not h5format.has(f, "fields//s")
         with pytest.raises(ValueError, match=r"fields/soft is a link \(soft\)"):
             h5format.has(f, "fields/soft")
         with pytest.raises(KeyError, match=r"nothing/s is missing"):

@@ -508,6 +508,7 @@ def test_a_unit_in_a_spec_without_units_says_so(item, key):
 
 
 @pytest.mark.parametrize(("item", "key"), [("material.K=2 N", "material.K"),
+                                           ("material.K=2 mm", "material.K"),
                                            ("fold.tau=[0, 0.01 1/mm]", "fold.tau[1]")])
 def test_a_unit_on_a_number_of_a_spec_without_units_says_so(item, key):
     """``material.K`` and ``fold.tau`` with a unit in a spec without ``units:``: refused
@@ -516,6 +517,8 @@ def test_a_unit_on_a_number_of_a_spec_without_units_says_so(item, key):
         spec_from_yaml(FULL, [item])
     assert info.value.key == key and "invalid syntax" not in str(info.value)
     assert "has a unit" in str(info.value) and "docs/units.md" in str(info.value)
+    if key == "material.K":  # whatever its unit: K has none (not "add units: {length}")
+        assert "K is a number" in str(info.value) and "length" not in str(info.value)
 
 
 def test_torsion_with_a_unit_in_a_spec_with_units():
