@@ -57,44 +57,43 @@ def test_text_read_as_str(sample):
             h5format.dataset(f, "fields/s", kinds="text")
 
 
-@pytest.mark.parametrize(("name", "error", "message"), [
-    ("outside", ValueError, r"fields/outside is stored outside the file"),
-    ("virtual", ValueError, r"fields/virtual is stored outside the file"),
-    ("huge", ValueError, r"fields/huge declares 20000000 elements, more than a foldopt "
-                         r"file holds \(10000000\)"),
-    ("null", ValueError, r"fields/null declares None elements"),
-    ("text", TypeError, r"fields/text holds object data, not numbers"),
-    ("bools", TypeError, r"fields/bools holds bool data, not numbers"),
-    ("a_group", TypeError, r"fields/a_group is a Group, not a dataset"),
-    ("soft", ValueError, r"fields/soft is a link \(soft\); a foldopt file holds its data"),
-    ("elsewhere", ValueError, r"fields/elsewhere is a link to another file"),
-    ("missing", KeyError, r"fields/missing is missing"),
-])
-def test_refused_before_read(sample, name, error, message):
-    with h5py.File(sample, "r") as f, pytest.raises(error, match=message):
-        h5format.dataset(f, f"fields/{name}")
+#: (path, error, message, whether the problem lies before the path's last name)
+REFUSALS = [
+    ("fields/outside", ValueError, r"fields/outside is stored outside the file", False),
+    ("fields/virtual", ValueError, r"fields/virtual is stored outside the file", False),
+    ("fields/huge", ValueError, r"fields/huge declares 20000000 elements, more than a "
+                                r"foldopt file holds \(10000000\)", False),
+    ("fields/null", ValueError, r"fields/null declares None elements", False),
+    ("fields/text", TypeError, r"fields/text holds object data, not numbers", False),
+    ("fields/bools", TypeError, r"fields/bools holds bool data, not numbers", False),
+    ("fields/a_group", TypeError, r"fields/a_group is a Group, not a dataset", False),
+    ("fields/soft", ValueError, r"fields/soft is a link \(soft\); a foldopt file holds", False),
+    ("fields/elsewhere", ValueError, r"fields/elsewhere is a link to another file", False),
+    ("fields/missing", KeyError, r"fields/missing is missing", False),
+    # on the way: a missing group, a link, a dataset where a group should be, no name
+    ("nothing/s", KeyError, r"nothing/s is missing", True),
+    ("fields/soft/x", ValueError, r"fields/soft/x is a link \(soft\)", True),
+    ("fields/elsewhere/x", ValueError, r"fields/elsewhere/x is a link to another file", True),
+    ("fields/s/x", TypeError, r"fields/s/x: 'x' is inside a Dataset, not a group", True),
+    ("fields/ints/x/y", TypeError, r"fields/ints/x/y: 'x' is inside a Dataset, not a group",
+     True),
+    ("fields//s", KeyError, r"fields//s is missing", True),
+    ("/fields/s", KeyError, r"/fields/s is missing", True),
+    ("fields/", KeyError, r"fields/ is missing", True),
+    ("", KeyError, r" is missing", True),
+]
 
 
-@pytest.mark.parametrize(("path", "error", "message"), [
-    ("nothing/s", KeyError, r"nothing/s is missing"),
-    ("fields/soft/x", ValueError, r"fields/soft/x is a link \(soft\)"),
-    ("fields/elsewhere/x", ValueError, r"fields/elsewhere/x is a link to another file"),
-    ("fields/s/x", TypeError, r"fields/s/x: 'x' is inside a Dataset, not a group"),
-    ("fields/ints/x/y", TypeError, r"fields/ints/x/y: 'x' is inside a Dataset, not a group"),
-    ("fields//s", KeyError, r"fields//s is missing"),
-    ("/fields/s", KeyError, r"/fields/s is missing"),
-    ("fields/", KeyError, r"fields/ is missing"),
-    ("", KeyError, r" is missing"),
-])
-def test_a_bad_step_on_the_way_is_named_with_the_whole_path(sample, path, error, message):
-    """What is wrong before the dataset's own name (a missing group, a link, a dataset
-    where a group should be, an empty name) is refused as :func:`h5format.member` refuses
-    it, the message naming the whole path."""
+@pytest.mark.parametrize(("path", "error", "message", "on_the_way"), REFUSALS)
+def test_refused_before_read(sample, path, error, message, on_the_way):
+    """Refused before anything is read, the message naming the whole path; a problem on
+    the way to the dataset as :func:`h5format.member` refuses it."""
     with h5py.File(sample, "r") as f:
         with pytest.raises(error, match=message):
             h5format.dataset(f, path)
-        with pytest.raises(error, match=message):
-            h5format.member(f, path)
+        if on_the_way:
+            with pytest.raises(error, match=message):
+                h5format.member(f, path)
 
 
 def test_shape_checks(sample):
