@@ -183,15 +183,18 @@ def draw(tasks: list[tuple[Path, Path, int, tuple[str, ...]]],
 
 def small_copy(source: Path, target: Path, dpi: int = SMALL_DPI) -> None:
     """The PNG ``source`` (drawn at :data:`FULL_DPI`) scaled to ``dpi`` into ``target``:
-    the docs' small copies are the figures resampled, not drawn again."""
+    the docs' small copies are the figures resampled, not drawn again, and stored in
+    256 colours (a third of the bytes of full colour, which resampling spreads over
+    every shade of grey an edge passes through)."""
     from PIL import Image
 
     from foldopt.paths import atomic_path
 
     with Image.open(source) as full:
         scale = dpi / FULL_DPI
-        small = full.resize((round(full.width * scale), round(full.height * scale)),
-                            Image.Resampling.LANCZOS)
+        small = full.convert("RGB").resize(
+            (round(full.width * scale), round(full.height * scale)),
+            Image.Resampling.LANCZOS).quantize(256)
     target.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(target) as tmp:
         small.save(tmp, format="png", dpi=(dpi, dpi))
