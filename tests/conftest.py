@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -35,6 +36,15 @@ from foldopt.result import (
 # ---------------------------------------------------------------------------
 
 os.environ.setdefault("FOLDOPT_KERNEL", "numpy")
+
+# ---------------------------------------------------------------------------
+# Ctrl-C: a test run started with SIGINT ignored (a background job of a shell without
+# job control, nohup) passes that on to every command the tests start, and the tests
+# of Ctrl-C fail for it. The tests get Python's own handler, as an interactive run has.
+# ---------------------------------------------------------------------------
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # ---------------------------------------------------------------------------
 # Synthetic results for the plot and export tests (closed form, no solver).
