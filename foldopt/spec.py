@@ -740,18 +740,21 @@ def _plain_number(value: Any, key: str) -> float:
         raise refusal from None
 
 
-def _length(value: Any, key: str, length: float) -> float:
-    """A length in the spec's unit: a number (in that unit) or a number with a length unit."""
+def _length(value: Any, key: str, length: float, power: int = 1) -> float:
+    """A length in the spec's unit (``power`` 1), or its inverse (-1: a torsion): a number
+    (in that unit) or a number with a unit of length to ``power`` (``80 mm``, ``0.01
+    1/mm``); ``length``: metres per length unit of the spec."""
     if isinstance(value, str):
         try:
-            un.parse_quantity(value)
+            q = un.parse_quantity(value)
         except un.NotAQuantity:
             return _number(value, key)
         except un.UnitError as error:
             raise SpecError(key, str(error)) from None
-        q = un.parse_quantity(value)
         if q.unit is not None:
-            return _quantity(value, key, un.LENGTH, bare=None) / length
+            example = "" if power == 1 else "0.01 1/mm"
+            return _quantity(value, key, (power, 0, 0), bare=None,
+                             example=example) / length**power
     return _number(value, key)
 
 
@@ -1085,21 +1088,7 @@ def _torsion_reader(metres: float | None) -> Callable[[Any, str], float]:
     without, a unit is refused saying why."""
     if metres is None:
         return _plain_number
-
-    def read(value: Any, key: str) -> float:
-        if isinstance(value, str):
-            try:
-                q = un.parse_quantity(value)
-            except un.NotAQuantity:
-                return _number(value, key)
-            except un.UnitError as error:
-                raise SpecError(key, str(error)) from None
-            if q.unit is not None:
-                return _quantity(value, key, (-1, 0, 0), bare=None,
-                                 example="0.01 1/mm") * metres
-        return _number(value, key)
-
-    return read
+    return lambda value, key: _length(value, key, metres, -1)
 
 
 def _parse_fold(section: Mapping, size: int, gamma0: float, closed: bool,
