@@ -18,6 +18,7 @@ import os
 import re
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console, ConsoleDimensions
@@ -111,6 +112,13 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     """Print ``error: message`` on stderr; return the ``typer.Exit`` to raise."""
     err.print(f"[bold red]error:[/] {escape(message)}", soft_wrap=True)
     return typer.Exit(code)
+
+
+#: ``--jobs`` of the commands that draw figures (``plot``, ``plot-sweep``): None, every core
+DrawingJobs = Annotated[int | None, typer.Option(
+    "--jobs", "-j", min=1, max=256,
+    help="Processes drawing figures side by side (default: every core; 1 on systems "
+         "without fork).")]
 
 
 def model_units_note(spec) -> str:

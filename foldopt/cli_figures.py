@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from foldopt.cli_common import fail, input_file, output_file, output_folder
+from foldopt.cli_common import DrawingJobs, fail, input_file, output_file, output_folder
 
 
 def plot(
@@ -44,12 +44,7 @@ def plot(
         typer.Option("--each", help="With several results, also draw each one's own figures "
                      "(by default only the overlays)."),
     ] = False,
-    jobs: Annotated[
-        int | None,
-        typer.Option("--jobs", "-j", min=1, max=256,
-                     help="Processes drawing figures side by side (default: every core; "
-                          "1 on systems without fork)."),
-    ] = None,
+    jobs: DrawingJobs = None,
 ) -> None:
     """Draw the figures of a result, the overlays of several, or a sweep's figures.
 

@@ -22,7 +22,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from foldopt.cli_common import err, fail, model_units_note, out
+from foldopt.cli_common import DrawingJobs, err, fail, model_units_note, out
 from foldopt.conventions import DEFAULT_RUNS
 
 MAX_FAILURES_SHOWN = 20
@@ -351,10 +351,7 @@ def plot_sweep(
     fmt: Annotated[str, typer.Option("--format", "-f", help="png, svg or pdf.")] = "png",
     dpi: Annotated[int, typer.Option("--dpi", min=10, max=2400,
                                      help="Resolution of PNG figures.")] = 150,
-    jobs: Annotated[int | None, typer.Option(
-        "--jobs", "-j", min=1, max=256,
-        help="Processes drawing figures side by side (default: every core; 1 on systems "
-             "without fork).")] = None,
+    jobs: DrawingJobs = None,
 ) -> None:
     """Draw a sweep: energy, reduction and fold-angle range per axis, heat maps, rulings."""
     fmt = fmt.lower()
